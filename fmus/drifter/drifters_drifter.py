@@ -1,0 +1,60 @@
+"""Vehicle plant FMU: one drifter, Lagrangian (3) or linear drag (2), depth held in [-H, 0]."""
+import importlib.util
+import pathlib
+
+
+def _bundled(name):
+    """Load a module bundled beside this script under a name private to this FMU."""
+    spec = importlib.util.spec_from_file_location(f"{__name__}__{name}", pathlib.Path(__file__).with_name(f"{name}.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+physics, fmu_base = _bundled("physics"), _bundled("fmu_base")
+
+
+class Drifter(fmu_base.Slave):
+    author = "drifters project"
+    description = "Underwater drifter: moves with (3) or is dragged by (2) the water; controls dz/dt = fz + u"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.parameter("model", physics.LAGRANGIAN, "0 = Lagrangian (3), 1 = linear drag (2)",
+                       kind="integer")
+        self.parameter("cd_over_m", 0.0, "drag parameter over mass (drag model)", "1/s")
+        self.parameter("H", 100.0, "water depth", "m")
+        self.parameter("x0", 0.0, "initial position along the wave propagation direction", "m")
+        self.parameter("z0", -50.0, "initial height (surface 0, bottom -H)", "m")
+        self.parameter("v0", 0.0, "initial horizontal velocity (drag model)", "m/s")
+        self.input("fx", 0.0, "horizontal water velocity at the drifter", "m/s")
+        self.input("fz", 0.0, "vertical water velocity at the drifter, positive up", "m/s")
+        self.input("u", 0.0, "commanded vertical speed through the water, positive up", "m/s")
+        self.output("x", "position along the wave propagation direction", "m")
+        self.output("z", "height (surface 0, bottom -H)", "m")
+        self.output("v", "horizontal velocity", "m/s")
+        self.output("a", "horizontal acceleration", "m/s2")
+        self._vs = 0.0          # velocity state (drag model)
+        self._fx_held = None    # the flow held over the last step (Lagrangian a)
+        self._last_dt = 0.0
+        self.start()
+        self.refresh()
+
+    def start(self):
+        self.x, self.z, self._vs = self.x0, min(max(self.z0, -self.H), 0.0), self.v0
+
+    def advance(self, t, dt):
+        self.x, self.z, self._vs = physics.drifter_step(
+            self.model, self.x, self.z, self._vs, self.fx, self.fz, self.u, dt,
+            self.H, self.cd_over_m)
+        self._fx_held, self._last_dt = self.fx, dt
+
+    def refresh(self):
+        self.v = physics.drifter_velocity(self.model, self._vs, self.fx)
+        if self.model == physics.DRAG:
+            self.a = physics.drag_acceleration(self._vs, self.fx, self.cd_over_m)
+        elif self._fx_held is not None and self._last_dt > 0:
+            # Lagrangian: the flow's change along the path over the last step (not used by the laws)
+            self.a = (self.fx - self._fx_held) / self._last_dt
+        else:
+            self.a = 0.0

@@ -1,0 +1,117 @@
+"""What the three pythonfmu slaves share: declaring variables with units, fast get/set, refresh.
+
+Bundled into every FMU next to its script (stdlib + pythonfmu only).  A slave's variables are plain
+attributes; its outputs are a pure function of parameters, inputs, time and internal state, and
+``refresh()`` recomputes them whenever one of those changes (after a set, after a step, after
+initialisation), so a get after a set sees the new inputs (direct feedthrough).
+"""
+from __future__ import annotations
+
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+
+# unit name -> SI base-unit exponents (FMI 2.0 UnitDefinitions)
+UNITS = {
+    "m": {"m": 1}, "s": {"s": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
+    "m2/s": {"m": 2, "s": -1}, "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1},
+    "rad/m": {"rad": 1, "m": -1}, "1/s": {"s": -1}, "1": {},
+}
+
+
+class UnitReal(Real):
+    """pythonfmu's Real plus the FMI ``unit`` attribute."""
+
+    def __init__(self, name, unit=None, **kwargs):
+        super().__init__(name, **kwargs)
+        self.unit = unit
+
+    def to_xml(self) -> Element:
+        node = super().to_xml()
+        if self.unit is not None:
+            node.find("Real").set("unit", self.unit)
+        return node
+
+
+class Slave(Fmi2Slave):
+    """Base of the project's slaves: variables by name, batched get/set, outputs kept fresh."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._reals: dict[int, str] = {}
+        self._time = 0.0
+
+    # -- declaring -----------------------------------------------------------------------------
+    def parameter(self, name, start, description, unit=None, kind="real"):
+        setattr(self, name, start)
+        var_cls = {"real": UnitReal, "integer": Integer, "boolean": Boolean}[kind]
+        extra = {"unit": unit} if kind == "real" else {}
+        self._declare(var_cls(name, causality=Fmi2Causality.parameter,
+                              variability=Fmi2Variability.fixed, initial=Fmi2Initial.exact,
+                              description=description, **extra))
+
+    def input(self, name, start, description, unit):
+        setattr(self, name, start)
+        self._declare(UnitReal(name, causality=Fmi2Causality.input,
+                               variability=Fmi2Variability.continuous,
+                               description=description, unit=unit))
+
+    def output(self, name, description, unit):
+        setattr(self, name, 0.0)
+        self._declare(UnitReal(name, causality=Fmi2Causality.output,
+                               variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact,
+                               description=description, unit=unit))
+
+    def _declare(self, var):
+        self.register_variable(var)
+        if isinstance(var, Real):
+            self._reals[var.value_reference] = var.name
+
+    # -- behaviour -----------------------------------------------------------------------------
+    def refresh(self) -> None:
+        """Recompute the outputs from parameters, inputs, time and state."""
+
+    def advance(self, t: float, dt: float) -> None:
+        """Integrate internal state from t to t + dt (inputs held)."""
+
+    def exit_initialization_mode(self):
+        self.start()
+        self.refresh()
+
+    def start(self) -> None:
+        """Take the parameters: called once when initialisation ends."""
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._time = start_time
+
+    def do_step(self, current_time, step_size):
+        try:
+            self.advance(current_time, step_size)
+            self._time = current_time + step_size
+            self.refresh()
+        except Exception as exc:  # an exception here would be fmi2Fatal: report Error instead
+            self.log(f"{self.instance_name}: step at t={current_time}: {exc!r}")
+            return False
+        return True
+
+    def set_real(self, vrs, values):
+        names = self._reals
+        for vr, value in zip(vrs, values):
+            setattr(self, names[vr], value)
+        self.refresh()
+
+    def get_real(self, vrs):
+        names = self._reals
+        return [getattr(self, names[vr]) for vr in vrs]
+
+    # -- description -----------------------------------------------------------------------------
+    def to_xml(self, model_options=dict()):
+        root = super().to_xml(model_options)
+        used = sorted({v.unit for v in self.vars.values() if getattr(v, "unit", None)})
+        if used:
+            defs = Element("UnitDefinitions")
+            for name in used:
+                unit = SubElement(defs, "Unit", name=name)
+                SubElement(unit, "BaseUnit", {k: str(e) for k, e in UNITS[name].items()})
+            root.insert(1, defs)  # after CoSimulation, before LogCategories (schema order)
+        return root

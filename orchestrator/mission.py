@@ -1,0 +1,224 @@
+"""Mission files (TOML) -> a validated, immutable Mission; one clear error per bad key.
+
+Every number a run uses comes from here; nothing downstream re-reads the file.  ``--set
+section.key=value`` overrides are applied to the parsed table before validation, so they are
+checked exactly like the file.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from . import physics
+
+
+class MissionError(ValueError):
+    """A mission that cannot run; the message names the key (``section.key: what is wrong``)."""
+
+
+@dataclass(frozen=True)
+class Wave:
+    H: float = 100.0  #: water depth [m]
+    alpha: float = 10.0  #: ordering parameter, proportional to the wave amplitude [m^2/s]
+    k: float = 2 * math.pi / 50  #: wavenumber [rad/m]
+    omega: float = 2 * math.pi / 50  #: frequency [rad/s]
+    phi: float = 0.0  #: initial phase [rad]
+
+
+@dataclass(frozen=True)
+class DrifterModel:
+    model: str = "lagrangian"  #: "lagrangian" (3) or "drag" (2)
+    cd_over_m: float = 0.0  #: drag parameter over mass [1/s], drag model only
+
+    @property
+    def model_id(self) -> int:
+        return physics.MODELS[self.model]
+
+
+@dataclass(frozen=True)
+class Controller:
+    A: float = 0.5  #: virtual-law magnitude, < 1/(1 + epsilon)
+    C: float = 0.45  #: depth-law convergence rate [1/s]
+    M: float = 20.0  #: bound on the depth-rate command [m/s]
+    epsilon: float = 0.1  #: margin of the theorems' conditions
+
+
+@dataclass(frozen=True)
+class Simulation:
+    step: float = 0.1  #: communication step [s]
+    stop_time: float = 1500.0  #: [s]
+    record_interval: float = 1.0  #: [s], rounded to a whole number of steps
+    tolerance: float = 0.05  #: spread [m] below which the drifters count as met
+    reference_substeps: int = 10  #: RK4 steps of the monolithic reference per communication step
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.stop_time / self.step))
+
+    @property
+    def record_every(self) -> int:
+        return max(1, int(round(self.record_interval / self.step)))
+
+
+@dataclass(frozen=True)
+class Start:
+    x: float
+    z: float
+    v: float = 0.0
+
+
+@dataclass(frozen=True)
+class Mission:
+    wave: Wave = field(default_factory=Wave)
+    drifter: DrifterModel = field(default_factory=DrifterModel)
+    controller: Controller = field(default_factory=Controller)
+    simulation: Simulation = field(default_factory=Simulation)
+    drifters: tuple[Start, ...] = ()
+    name: str = "mission"
+
+    @property
+    def order(self) -> list[int]:
+        """Drifter indices sorted by initial x: the line graph's order (ERRATA 8)."""
+        return sorted(range(len(self.drifters)), key=lambda i: (self.drifters[i].x, i))
+
+    def with_step(self, step: float) -> "Mission":
+        return replace(self, simulation=replace(self.simulation, step=step))
+
+
+_SECTIONS = {"wave": Wave, "drifter": DrifterModel, "controller": Controller,
+             "simulation": Simulation}
+_TOP_LEVEL = set(_SECTIONS) | {"drifters", "name"}
+
+
+def _number(section: str, key: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise MissionError(f"{section}.{key}: expected a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise MissionError(f"{section}.{key}: must be finite, got {value!r}")
+    return value
+
+
+def _section(name: str, table) -> object:
+    cls = _SECTIONS[name]
+    if not isinstance(table, dict):
+        raise MissionError(f"{name}: expected a table [{name}], got {table!r}")
+    defaults = cls()
+    values = {}
+    for key, value in table.items():
+        if not hasattr(defaults, key) or key.startswith("_"):
+            known = ", ".join(f.name for f in cls.__dataclass_fields__.values())
+            raise MissionError(f"{name}.{key}: unknown key (known: {known})")
+        default = getattr(defaults, key)
+        if isinstance(default, str):
+            if not isinstance(value, str):
+                raise MissionError(f"{name}.{key}: expected a string, got {value!r}")
+            values[key] = value
+        elif isinstance(default, int) and not isinstance(default, bool):
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise MissionError(f"{name}.{key}: expected an integer, got {value!r}")
+            values[key] = value
+        else:
+            values[key] = _number(name, key, value)
+    return cls(**values)
+
+
+def _positive(section: str, obj, *keys: str) -> None:
+    for key in keys:
+        if not getattr(obj, key) > 0:
+            raise MissionError(f"{section}.{key}: must be > 0, got {getattr(obj, key)!r}")
+
+
+def _validate(m: Mission) -> None:
+    _positive("wave", m.wave, "H", "k", "omega")
+    if m.drifter.model not in physics.MODELS:
+        raise MissionError(f"drifter.model: expected one of {sorted(physics.MODELS)}, "
+                           f"got {m.drifter.model!r}")
+    if m.drifter.model == "drag" and not m.drifter.cd_over_m > 0:
+        raise MissionError(f"drifter.cd_over_m: the drag model needs cd_over_m > 0, "
+                           f"got {m.drifter.cd_over_m!r}")
+    if m.drifter.cd_over_m < 0:
+        raise MissionError(f"drifter.cd_over_m: must be >= 0, got {m.drifter.cd_over_m!r}")
+    _positive("controller", m.controller, "A", "C", "M", "epsilon")
+    if m.controller.A * (1 + m.controller.epsilon) >= 1:
+        raise MissionError(f"controller.A: must be < 1/(1 + epsilon) = "
+                           f"{1 / (1 + m.controller.epsilon):.4g} so |w| < 1 (ERRATA 7), "
+                           f"got {m.controller.A!r}")
+    s = m.simulation
+    _positive("simulation", s, "step", "stop_time", "record_interval", "tolerance",
+              "reference_substeps")
+    if s.step > s.stop_time:
+        raise MissionError(f"simulation.step: larger than stop_time ({s.step} > {s.stop_time})")
+    if len(m.drifters) < 2:
+        raise MissionError(f"drifters: a rendezvous needs at least 2 [[drifters]], "
+                           f"got {len(m.drifters)}")
+    for i, d in enumerate(m.drifters):
+        if not -m.wave.H <= d.z <= 0:
+            raise MissionError(f"drifters[{i}].z: must lie in the water column [-H, 0] = "
+                               f"[{-m.wave.H:g}, 0], got {d.z!r}")
+
+
+def _drifters(rows) -> tuple[Start, ...]:
+    if not isinstance(rows, list):
+        raise MissionError("drifters: expected an array of tables [[drifters]]")
+    out = []
+    for i, row in enumerate(rows):
+        if not isinstance(row, dict):
+            raise MissionError(f"drifters[{i}]: expected a table with x, z (and v)")
+        for key in row:
+            if key not in ("x", "z", "v"):
+                raise MissionError(f"drifters[{i}].{key}: unknown key (known: x, z, v)")
+        for key in ("x", "z"):
+            if key not in row:
+                raise MissionError(f"drifters[{i}].{key}: missing")
+        out.append(Start(**{k: _number(f"drifters[{i}]", k, v) for k, v in row.items()}))
+    return tuple(out)
+
+
+def parse_override(text: str) -> tuple[list[str], object]:
+    """'section.key=value' -> (['section', 'key'], value); value is TOML, else a plain string."""
+    if "=" not in text:
+        raise MissionError(f"--set {text}: expected section.key=value")
+    path, raw = text.split("=", 1)
+    keys = path.strip().split(".")
+    if len(keys) != 2 or not all(keys):
+        raise MissionError(f"--set {text}: expected section.key=value")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return keys, value
+
+
+def from_table(table: dict, name: str = "mission") -> Mission:
+    """Validate a parsed TOML table into a Mission."""
+    for key in table:
+        if key not in _TOP_LEVEL:
+            raise MissionError(f"{key}: unknown section (known: {', '.join(sorted(_TOP_LEVEL))})")
+    parts = {key: _section(key, table[key]) for key in _SECTIONS if key in table}
+    mission = Mission(**parts, drifters=_drifters(table.get("drifters", [])),
+                      name=str(table.get("name", name)))
+    _validate(mission)
+    return mission
+
+
+def load(path: str | Path, overrides: list[str] = ()) -> Mission:
+    """Read, override and validate a mission file."""
+    path = Path(path)
+    try:
+        table = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise MissionError(f"{path}: no such mission file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise MissionError(f"{path}: not valid TOML ({exc})") from None
+    for text in overrides:
+        (section, key), value = parse_override(text)
+        if section == "drifters":
+            raise MissionError(f"--set {text}: drifters are set in the mission file")
+        sub = table.setdefault(section, {})
+        if not isinstance(sub, dict):
+            raise MissionError(f"--set {text}: {section} is not a table")
+        sub[key] = value
+    return from_table(table, name=path.stem)

@@ -1,0 +1,218 @@
+"""The paper's equations as pure functions, in the project's depth convention.
+
+Convention (docs/math.md): x along wave propagation, z is height, surface z = 0, bottom z = -H,
+d = cos(pi z / H) (d = 1 at the surface, 0 at mid-depth, -1 at the bottom).
+
+This is the one place the physics lives.  The FMUs bundle a copy of this file (as the module
+``drifters_physics``), the master's reference model imports it directly.  It depends on the standard
+library and numpy only, and every function takes Python floats (fast path, ``math``) or numpy arrays
+(vectorised path, used by the reference) alike.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+LAGRANGIAN = 0  #: first-order model (3): the drifter moves with the water
+DRAG = 1  #: second-order model (2): linear (Stokes) drag accelerates the drifter
+MODELS = {"lagrangian": LAGRANGIAN, "drag": DRAG}
+
+_TINY = 1e-12  # floor for sqrt(1 - d^2) at the surface and the bottom, where (12) divides by zero
+
+
+class _Scalar:
+    sin, cos, tanh, sqrt, exp = math.sin, math.cos, math.tanh, math.sqrt, math.exp
+
+    @staticmethod
+    def clip(x, lo, hi):
+        return lo if x < lo else hi if x > hi else x
+
+    @staticmethod
+    def maximum(x, lo):
+        return lo if x < lo else x
+
+
+class _Array:
+    sin, cos, tanh, sqrt, exp = np.sin, np.cos, np.tanh, np.sqrt, np.exp
+    clip, maximum = staticmethod(np.clip), staticmethod(np.maximum)
+
+
+def _ns(*values):
+    """math for plain floats, numpy as soon as one argument is an array."""
+    for v in values:
+        if isinstance(v, np.ndarray):
+            return _Array
+    return _Scalar
+
+
+# --- sign and saturation (Section II, ERRATA 1) -------------------------------------------------
+
+def sgn(x):
+    """sgn(x) = 1, -1, 0 for x > 0, x < 0, x = 0 (the paper's sign function, sgn(0) = 0)."""
+    return (x > 0) * 1.0 - (x < 0) * 1.0
+
+
+def sat(x, M):
+    """sat(x, M) = M if x > M, -M if x < -M, else x (ERRATA 1 fixes the printed x < M)."""
+    return _ns(x).clip(x, -M, M)
+
+
+# --- the internal wave (1) ----------------------------------------------------------------------
+
+def wave_phase(x, t, k, omega, phi):
+    """theta = k x - omega t + phi [rad]."""
+    return k * x - omega * t + phi
+
+
+def flow(x, z, t, H, alpha, k, omega, phi):
+    """Water velocity (fx, fz) [m/s] of the mode-1 internal wave (1) at (x, z, t).
+
+    fx = alpha pi/H cos(pi z/H) sin(theta), fz = -alpha k sin(pi z/H) cos(theta).  It derives from
+    the stream function psi = alpha sin(pi z/H) sin(theta) (fx = dpsi/dz, fz = -dpsi/dx), so it is
+    divergence free, and fz = 0 at the surface (z = 0) and at the bottom (z = -H).
+    """
+    m = _ns(x, z, t)
+    th = k * x - omega * t + phi
+    q = math.pi / H * z
+    return (alpha * math.pi / H * m.cos(q) * m.sin(th),
+            -alpha * k * m.sin(q) * m.cos(th))
+
+
+def transformed_depth(z, H):
+    """d = cos(pi z / H): 1 at the surface, 0 at mid-depth, -1 at the bottom."""
+    return _ns(z).cos(math.pi * z / H)
+
+
+def depth_from_d(d, H):
+    """Inverse of transformed_depth on z in [-H, 0]: z = -(H/pi) arccos(d)."""
+    return -H / math.pi * np.arccos(np.clip(d, -1.0, 1.0))
+
+
+# --- drifter dynamics (2), (3) over one step with the water velocity held -----------------------
+
+def drifter_step(model, x, z, v, fx, fz, u, dt, H, cd_over_m):
+    """State (x, z, v) after dt with fx, fz, u held constant (zero-order hold), integrated exactly.
+
+    Lagrangian (3): dx/dt = fx.  Drag (2): dv/dt = -cd_over_m (v - fx), dx/dt = v, so
+    v(dt) = fx + (v - fx) e^(-c dt) and x gains fx dt + (v - fx)(1 - e^(-c dt))/c.
+    Both: dz/dt = fz + u, and z is held in the water column [-H, 0].
+    """
+    m = _ns(x, z, v)
+    if model == DRAG:
+        decay = m.exp(-cd_over_m * dt)
+        x_new = x + fx * dt + (v - fx) * (1.0 - decay) / cd_over_m
+        v_new = fx + (v - fx) * decay
+    else:
+        x_new = x + fx * dt
+        v_new = fx
+    z_new = m.clip(z + (fz + u) * dt, -H, 0.0)
+    return x_new, z_new, v_new
+
+
+def drifter_velocity(model, v_state, fx):
+    """Horizontal velocity [m/s]: the water's for the Lagrangian model, the state for drag."""
+    return v_state if model == DRAG else fx
+
+
+def drag_acceleration(v, fx, cd_over_m):
+    """dv/dt = -cd_over_m (v - fx) [m/s^2] of the drag model (2b)."""
+    return -cd_over_m * (v - fx)
+
+
+def water_velocity_from_drag(v, a, cd_over_m):
+    """Invert (2b): the water velocity fx = v + a / cd_over_m seen by a drag drifter [m/s]."""
+    return v + a / cd_over_m
+
+
+# --- rendezvous laws (9), (14) and the depth law (12) -------------------------------------------
+
+def line_laplacian(own, left, right, has_left, has_right):
+    """(L y)_i on the line graph: the sum over existing neighbours j of (y_i - y_j)."""
+    return has_left * (own - left) + has_right * (own - right)
+
+
+def agreement_signal(model, cd_over_m, x, v, a, xl, vl, al, xr, vr, ar, has_left, has_right):
+    """(s, ds/dt): the quantity the virtual law drives to agreement, and its total derivative.
+
+    Lagrangian (9): s = (L x)_i, ds/dt = (L v)_i.  Drag (14): s = (L (c x + v))_i,
+    ds/dt = (L (c v + a))_i with c = cd_over_m.  Built from measured signals only.
+    """
+    if model == DRAG:
+        c = cd_over_m
+        s = line_laplacian(c * x + v, c * xl + vl, c * xr + vr, has_left, has_right)
+        s_dot = line_laplacian(c * v + a, c * vl + al, c * vr + ar, has_left, has_right)
+    else:
+        s = line_laplacian(x, xl, xr, has_left, has_right)
+        s_dot = line_laplacian(v, vl, vr, has_left, has_right)
+    return s, s_dot
+
+
+def virtual_law(A, s, s_dot, theta, theta_dot):
+    """(w, dw/dt) of w = -A tanh(s) sin(theta), laws (9) and (14) alike.
+
+    dw/dt = -A (sech^2(s) ds/dt sin(theta) + tanh(s) cos(theta) dtheta/dt), the exact total
+    derivative given ds/dt and dtheta/dt = k v - omega (no finite differences).
+    """
+    m = _ns(s, theta)
+    ts, st, ct = m.tanh(s), m.sin(theta), m.cos(theta)
+    w = -A * ts * st
+    w_dot = -A * ((1.0 - ts * ts) * s_dot * st + ts * ct * theta_dot)
+    return w, w_dot
+
+
+def depth_law(d, w, w_dot, C, M, H):
+    """Depth-rate command (12) for our convention, saturated at M [m/s].
+
+    With dd/dt = (pi/H) sqrt(1 - d^2) dz/dt (ERRATA 2), dz/dt = H (dw/dt - C sgn(d - w)) /
+    (pi sqrt(1 - d^2)) gives de/dt = -C sgn(e) for e = d - w while unsaturated.
+    """
+    m = _ns(d, w)
+    root = m.maximum(m.sqrt(m.maximum(1.0 - d * d, 0.0)), _TINY)
+    return sat(H / (math.pi * root) * (w_dot - C * sgn(d - w)), M)
+
+
+def controller_outputs(model, A, C, M, H, alpha, k, omega, phi, cd_over_m, t,
+                       x, z, v, a, fz, xl, vl, al, xr, vr, ar, has_left, has_right):
+    """(u, w, e): the full rendezvous controller of one drifter at time t.
+
+    u = -fz + sat(...) cancels the wave's vertical velocity and adds the depth law (12) that makes
+    d track the virtual law w ((9) or (14)); e = d - w is the tracking error.
+    """
+    s, s_dot = agreement_signal(model, cd_over_m, x, v, a, xl, vl, al, xr, vr, ar,
+                                has_left, has_right)
+    w, w_dot = virtual_law(A, s, s_dot, wave_phase(x, t, k, omega, phi), k * v - omega)
+    d = transformed_depth(z, H)
+    return -fz + depth_law(d, w, w_dot, C, M, H), w, d - w
+
+
+# --- gain conditions of Theorems 5.4 and 6.4 ----------------------------------------------------
+
+def derivative_bound(model, A, alpha, k, omega, H, cd_over_m=0.0):
+    """h(A): the bound on |dw/dt| the theorems use.
+
+    Theorem 5.4: (4 + k) (alpha pi/H) A^2 + omega A; Theorem 6.4: (alpha pi/H) A^2 (4 c + k) + omega A.
+    """
+    rate = 4.0 * cd_over_m + k if model == DRAG else 4.0 + k
+    return rate * alpha * math.pi / H * A * A + omega * A
+
+
+def required_M(model, A, epsilon, alpha, k, omega, H, cd_over_m=0.0):
+    """Left side of the theorems' M condition: H h(A) (1+eps) / (pi (1 - (1+eps)^2 A^2)); inf if A >= 1/(1+eps)."""
+    g = 1.0 - (1.0 + epsilon) ** 2 * A * A
+    if g <= 0.0:
+        return math.inf
+    return H * derivative_bound(model, A, alpha, k, omega, H, cd_over_m) * (1.0 + epsilon) / (math.pi * g)
+
+
+def gain_limits(model, M, epsilon, A, alpha, k, omega, H, cd_over_m=0.0):
+    """(A_max, C_min): the largest A whose M condition holds, the smallest C for the given A."""
+    lo, hi = 0.0, 1.0 / (1.0 + epsilon)
+    for _ in range(200):  # required_M increases with A on [0, 1/(1+eps)): bisection
+        mid = 0.5 * (lo + hi)
+        if required_M(model, mid, epsilon, alpha, k, omega, H, cd_over_m) <= M:
+            lo = mid
+        else:
+            hi = mid
+    C_min = derivative_bound(model, A, alpha, k, omega, H, cd_over_m) * (1.0 + epsilon)
+    return lo, C_min
