@@ -1,0 +1,26 @@
+"""mission -> system graph -> master -> Results: the co-simulation data path in one function."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from . import build as fmu_build
+from . import system as system_mod
+from .master import run_system
+from .mission import Mission
+from .results import SIGNALS, Results
+
+
+def simulate(mission: Mission, fmus: dict[str, Path] | None = None, progress=None) -> Results:
+    """Co-simulate the mission on the FMUs (default: ours, built if needed)."""
+    fmus = fmus or fmu_build.ensure_built()
+    system = system_mod.build(mission)
+    results = Results.empty(mission, source="co-simulation")
+
+    def on_record(t, values):
+        results.append(t, *(values[s] for s in SIGNALS))
+
+    sim = mission.simulation
+    steps, wall, fault = run_system(system, fmus, sim.step, sim.n_steps * sim.step,
+                                    sim.record_every, on_record, progress)
+    results.finish(wall_s=wall, fmu_steps=steps, error=str(fault) if fault else None)
+    return results

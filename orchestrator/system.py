@@ -1,0 +1,119 @@
+"""A mission as a graph: block instances, their parameters, named connections and the call order.
+
+Knows the roles (ocean probe, vehicle, controller) and the line graph; knows nothing of FMI calls.
+The master executes ``System.schedule`` phase by phase; each phase is one kind of call on a list of
+instances, and each ``set`` first copies its connected values.
+
+Call order per communication step t_n -> t_n + h (all values at t_n are fresh, none is stale):
+
+1. ocean_i   set x, z;            get fx, fz       (flow at the drifter at t_n)
+2. vehicle_i set fx, fz;          get v, a         (feedthrough: Lagrangian v = fx, drag a)
+3. ctrl_i    set own and neighbours' signals; get u, w, e
+   -- the master records t_n here --
+4. vehicle_i set u; doStep;       get x, z         (state at t_n + h, inputs held over the step)
+5. ocean_i, ctrl_i doStep                          (advance their clocks / internal state)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from . import physics
+from .mission import Mission
+
+OCEAN, VEHICLE, CONTROLLER = "wave_field", "drifter", "controller"
+ROLES = (OCEAN, VEHICLE, CONTROLLER)
+
+
+@dataclass
+class Instance:
+    name: str
+    role: str
+    parameters: dict  # variable name -> float | int | bool
+
+
+@dataclass(frozen=True)
+class Connection:
+    src: tuple[str, str]  # (instance, output)
+    dst: tuple[str, str]  # (instance, input)
+
+
+@dataclass(frozen=True)
+class Phase:
+    kind: str  # "set", "get" or "step"
+    calls: tuple[tuple[str, tuple[str, ...]], ...]  # (instance, variables); no variables for step
+
+
+@dataclass
+class System:
+    instances: list[Instance]
+    connections: list[Connection]
+    prologue: list[Phase]  # once, after initialisation
+    schedule: list[Phase]  # every step, in order
+    record_after: int  # index in schedule after which the step's start time is recorded
+    records: dict[str, list[tuple[str, str]]] = field(default_factory=dict)  # signal -> per drifter
+
+
+def names(i: int) -> tuple[str, str, str]:
+    return f"ocean{i}", f"vehicle{i}", f"ctrl{i}"
+
+
+def build(mission: Mission) -> System:
+    """Instances and wiring for the mission's drifters, neighbours along the initial-x line."""
+    w, dm, c = mission.wave, mission.drifter, mission.controller
+    order = mission.order
+    n = len(order)
+    instances, connections = [], []
+    for pos, i in enumerate(order):
+        start = mission.drifters[i]
+        ocean, vehicle, ctrl = names(i)
+        instances += [
+            Instance(ocean, OCEAN, dict(H=w.H, alpha=w.alpha, k=w.k, omega=w.omega, phi=w.phi)),
+            Instance(vehicle, VEHICLE, dict(model=dm.model_id, cd_over_m=dm.cd_over_m, H=w.H,
+                                           x0=start.x, z0=start.z, v0=start.v)),
+            Instance(ctrl, CONTROLLER, dict(model=dm.model_id, A=c.A, C=c.C, M=c.M, H=w.H,
+                                            alpha=w.alpha, k=w.k, omega=w.omega, phi=w.phi,
+                                            cd_over_m=dm.cd_over_m, has_left=pos > 0,
+                                            has_right=pos < n - 1)),
+        ]
+        wire = lambda s, d: connections.append(Connection(s, d))  # noqa: E731
+        wire((vehicle, "x"), (ocean, "x"))
+        wire((vehicle, "z"), (ocean, "z"))
+        wire((ocean, "fx"), (vehicle, "fx"))
+        wire((ocean, "fz"), (vehicle, "fz"))
+        for var in ("x", "z", "v", "a"):
+            wire((vehicle, var), (ctrl, var))
+        wire((ocean, "fz"), (ctrl, "fz"))
+        for side, npos in (("left", pos - 1), ("right", pos + 1)):
+            if 0 <= npos < n:
+                neighbour = names(order[npos])[1]
+                for var in ("x", "v", "a"):
+                    wire((neighbour, var), (ctrl, f"{var}_{side}"))
+        wire((ctrl, "u"), (vehicle, "u"))
+
+    line = [names(i) for i in order]
+    inputs_of = {}
+    for conn in connections:
+        inputs_of.setdefault(conn.dst[0], []).append(conn.dst[1])
+    ctrl_inputs = lambda name: tuple(inputs_of[name])  # noqa: E731
+
+    schedule = [
+        Phase("set", tuple((o, ("x", "z")) for o, _, _ in line)),
+        Phase("get", tuple((o, ("fx", "fz")) for o, _, _ in line)),
+        Phase("set", tuple((v, ("fx", "fz")) for _, v, _ in line)),
+        Phase("get", tuple((v, ("v", "a")) for _, v, _ in line)),
+        Phase("set", tuple((c, ctrl_inputs(c)) for _, _, c in line)),
+        Phase("get", tuple((c, ("u", "w", "e")) for _, _, c in line)),
+        Phase("set", tuple((v, ("u",)) for _, v, _ in line)),
+        Phase("step", tuple((v, ()) for _, v, _ in line)),
+        Phase("get", tuple((v, ("x", "z")) for _, v, _ in line)),
+        Phase("step", tuple((name, ()) for o, _, c in line for name in (o, c))),
+    ]
+    prologue = [Phase("get", tuple((v, ("x", "z")) for _, v, _ in line))]
+    records = {}
+    for signal, role in (("x", 1), ("z", 1), ("v", 1), ("u", 2), ("w", 2), ("e", 2)):
+        records[signal] = [(names(i)[role], signal) for i in range(len(mission.drifters))]
+    return System(instances, connections, prologue, schedule, record_after=5, records=records)
+
+
+def model_name(model_id: int) -> str:
+    return {v: k for k, v in physics.MODELS.items()}[model_id]
