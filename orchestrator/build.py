@@ -1,7 +1,8 @@
 """Build the three FMUs with pythonfmu: each script plus the shared physics, bundled.
 
-Each FMU gets its slave script (a module name unique to the block) and private copies of
-``physics.py`` and ``fmu_base.py`` beside it, so it runs where this repository is not installed.
+Each FMU gets its slave script (a module name unique to the block) and a private package
+``<script>_core`` holding copies of the shared modules (``physics.py``, ``fmu_base.py``, ...), so it
+runs where this repository is not installed, and two FMUs in one process never share a module.
 """
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 FMU_SOURCES = ROOT / "fmus"
-SHARED = [Path(__file__).with_name("physics.py"), Path(__file__).with_name("fmu_base.py")]
+SHARED = [Path(__file__).with_name(name) for name in ("physics.py", "fmu_base.py")]
 BLOCKS = {"wave_field": "drifters_wave_field.py", "drifter": "drifters_drifter.py",
           "controller": "drifters_controller.py"}
 DEFAULT_DIR = ROOT / "build" / "fmus"
@@ -33,12 +34,13 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(BLOCKS)) -> list[Path]:
         with tempfile.TemporaryDirectory(prefix=f"drifters_{block}_") as tmp:
             staged = Path(tmp) / script.name
             shutil.copy2(script, staged)
-            extra = []
+            core = Path(tmp) / f"{script.stem}_core"
+            core.mkdir()
+            (core / "__init__.py").write_text('"""Shared drifters modules bundled in this FMU."""\n')
             for src in SHARED:
-                shutil.copy2(src, Path(tmp) / src.name)
-                extra.append(Path(tmp) / src.name)
+                shutil.copy2(src, core / src.name)
             built.append(FmuBuilder.build_FMU(staged, dest=fmu_path(block, directory),
-                                              project_files=extra))
+                                              project_files=[core]))
     return [Path(p) for p in built]
 
 

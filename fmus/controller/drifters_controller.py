@@ -1,17 +1,5 @@
 """Controller FMU, one per drifter: rendezvous laws (9)/(14) and the depth law (12)."""
-import importlib.util
-import pathlib
-
-
-def _bundled(name):
-    """Load a module bundled beside this script under a name private to this FMU."""
-    spec = importlib.util.spec_from_file_location(f"{__name__}__{name}", pathlib.Path(__file__).with_name(f"{name}.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-physics, fmu_base = _bundled("physics"), _bundled("fmu_base")
+from drifters_controller_core import fmu_base, physics  # bundled by `drifters build`
 
 
 class Controller(fmu_base.Slave):

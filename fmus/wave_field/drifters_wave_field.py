@@ -1,17 +1,5 @@
 """Ocean flow probe FMU: the internal wave (1) sampled at one drifter's position."""
-import importlib.util
-import pathlib
-
-
-def _bundled(name):
-    """Load a module bundled beside this script under a name private to this FMU."""
-    spec = importlib.util.spec_from_file_location(f"{__name__}__{name}", pathlib.Path(__file__).with_name(f"{name}.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-physics, fmu_base = _bundled("physics"), _bundled("fmu_base")
+from drifters_wave_field_core import fmu_base, physics  # bundled by `drifters build`
 
 
 class WaveField(fmu_base.Slave):

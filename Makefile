@@ -1,0 +1,30 @@
+# Quick start: `make run` (set up, build the FMUs, run Fig. 2) and `make test`.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: setup fmus run test bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+fmus: setup
+	$(BIN)/drifters build
+
+run: fmus
+	$(BIN)/drifters run examples/fig2.toml --out results/fig2
+
+test: fmus
+	$(BIN)/python -m pytest -q
+
+bench: fmus
+	$(BIN)/python benchmarks/run.py
+
+clean:
+	rm -rf build results $(VENV)
