@@ -51,7 +51,7 @@ class Simulation:
     stop_time: float = 1500.0  #: [s]
     record_interval: float = 1.0  #: [s], rounded to a whole number of steps
     tolerance: float = 0.05  #: spread [m] below which the drifters count as met
-    reference_substeps: int = 10  #: RK4 steps of the monolithic reference per communication step
+    reference_substeps: int = 4  #: RK4 steps of the monolithic reference per communication step
 
     @property
     def n_steps(self) -> int:

@@ -30,11 +30,11 @@ class _Loop:
         self.wave = (w.H, w.alpha, w.k, w.omega, w.phi)
         self.gains = (c.A, c.C, c.M)
         self.c = dm.cd_over_m
+        self.left = np.maximum(np.arange(n) - 1, 0)  # line ends point at themselves (weight 0)
+        self.right = np.minimum(np.arange(n) + 1, n - 1)
 
     def _neighbours(self, y):
-        left = np.concatenate(([y[0]], y[:-1]))
-        right = np.concatenate((y[1:], [y[-1]]))
-        return left, right
+        return y[self.left], y[self.right]
 
     def signals(self, t, x, z, v_state):
         """Everything a drifter and its controller see at (t, state): v, a, fx, fz, u, w, e."""
@@ -53,9 +53,9 @@ class _Loop:
     def rhs(self, t, x, z, v_state):
         v, a, fx, fz, u, _, _ = self.signals(t, x, z, v_state)
         dz = fz + u
-        H = self.wave[0]
-        dz = np.where((z >= 0.0) & (dz > 0.0), 0.0, dz)  # held in the water column
-        dz = np.where((z <= -H) & (dz < 0.0), 0.0, dz)
+        held = ((z >= 0.0) & (dz > 0.0)) | ((z <= -self.wave[0]) & (dz < 0.0))
+        if held.any():  # held in the water column
+            dz = np.where(held, 0.0, dz)
         return v, dz, a
 
     def rk4(self, t, h, x, z, v):

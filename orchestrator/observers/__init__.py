@@ -1,0 +1,1 @@
+"""Who watches a run: writers of records and summaries, plots, progress."""
