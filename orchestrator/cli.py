@@ -15,7 +15,8 @@ EXIT_RUN_FAILED = 1
 
 
 def _fail(message: str, code: int = EXIT_BAD_INPUT) -> int:
-    print(f"drifters: error: {message}", file=sys.stderr)
+    for line in str(message).splitlines() or [""]:
+        print(f"drifters: error: {line}", file=sys.stderr)
     return code
 
 
@@ -148,10 +149,12 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         return _fail(f"{getattr(exc, 'filename', '') or ''}: {exc.strerror or exc}")
     except Exception as exc:  # master errors and the like: one line, never a traceback
-        from .master import MasterError
+        from .master import InterfaceError, MasterError
 
+        if isinstance(exc, InterfaceError):
+            return _fail(str(exc), EXIT_BAD_INPUT)
         if isinstance(exc, MasterError):
-            return _fail(str(exc))
+            return _fail(str(exc), EXIT_RUN_FAILED)
         raise
 
 

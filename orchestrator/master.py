@@ -12,7 +12,7 @@ import math
 import shutil
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -39,30 +39,40 @@ class Fault(MasterError):
 
 
 @dataclass
-class FMUImage:
-    """One FMU file, extracted once; every instance of it shares the extraction."""
+class Block:
+    """The FMU playing a role, and how its variable names map to the contract's."""
     path: Path
+    map: dict = field(default_factory=dict)  # FMU variable name -> contract name
+    parameters: dict = field(default_factory=dict)  # extra start values, by FMU name
+
+
+@dataclass
+class FMUImage:
+    """One FMU file, checked against its role's contract and extracted once for all instances."""
+    path: Path
+    role: str
     model_description: object
     unzipdir: str
+    variables: dict  # contract name (or FMU name if unmapped) -> fmpy ScalarVariable
+    block: Block
 
     @classmethod
-    def open(cls, path: Path) -> "FMUImage":
+    def open(cls, role: str, block: Block) -> "FMUImage":
         from fmpy import extract, read_model_description
 
-        path = Path(path)
-        if not path.exists():
-            raise InterfaceError(f"{path}: no such FMU (run `drifters build`)")
-        try:
-            md = read_model_description(str(path), validate=True)
-        except Exception as exc:  # fmpy raises plain Exceptions for invalid descriptions
-            raise InterfaceError(f"{path}: invalid modelDescription: {exc}") from None
-        if md.coSimulation is None:
-            raise InterfaceError(f"{path}: no co-simulation interface")
-        return cls(path, md, extract(str(path)))
+        from . import contract
 
-    @property
-    def variables(self) -> dict:
-        return {v.name: v for v in self.model_description.modelVariables}
+        problems = contract.check(block.path, role, block.map)
+        if problems:
+            raise InterfaceError("\n".join(problems))
+        md = read_model_description(str(block.path), validate=False)
+        by_name = {v.name: v for v in md.modelVariables}
+        variables = {block.map.get(name, name): v for name, v in by_name.items()}
+        for name in block.parameters:
+            if name not in by_name or by_name[name].causality != "parameter":
+                raise InterfaceError(f"{role} block {Path(block.path).name}: parameters.{name}: "
+                                     f"the FMU has no parameter {name!r}")
+        return cls(Path(block.path), role, md, extract(str(block.path)), variables, block)
 
     def close(self) -> None:
         shutil.rmtree(self.unzipdir, ignore_errors=True)
@@ -92,40 +102,42 @@ class _Instance:
 
 
 class Master:
-    """Runs a System on FMUs: ``Master(system, {role: fmu_path}).run(...)``."""
+    """Runs a System on FMUs: ``Master(system, {role: Block or fmu_path}).run(...)``."""
 
-    def __init__(self, system: System, fmus: dict[str, Path]):
+    def __init__(self, system: System, fmus: dict):
         self.system = system
-        self.fmu_paths = fmus
+        self.blocks = {role: b if isinstance(b, Block) else Block(Path(b))
+                       for role, b in fmus.items()}
         self.images: dict[str, FMUImage] = {}
         self.instances: dict[str, _Instance] = {}
         self.steps_done = 0
+        self.t = 0.0  # the communication point being worked on
 
     # -- set-up ----------------------------------------------------------------------------------
     def setup(self, start_time: float, stop_time: float) -> None:
-        for role, path in self.fmu_paths.items():
-            self.images[role] = FMUImage.open(path)
+        for role, block in self.blocks.items():
+            self.images[role] = FMUImage.open(role, block)
         path_before = list(sys.path)
         try:
             for inst in self.system.instances:
-                image = self.images[inst.role]
-                self._check_parameters(inst, image)
-                self.instances[inst.name] = _Instance(inst.name, image)
+                self.instances[inst.name] = _Instance(inst.name, self.images[inst.role])
             for inst in self.system.instances:
                 live = self.instances[inst.name]
                 live.instantiate()
-                self._initialise(live, inst.parameters, start_time, stop_time)
+                self._initialise(live, self._parameters(inst, live.image), start_time, stop_time)
         finally:
             # pythonfmu prepends its resources folder at every instantiation: keep one of each
             added = [p for p in dict.fromkeys(sys.path) if p not in path_before]
             sys.path[:] = added + path_before
         self._resolve()
 
-    def _check_parameters(self, inst, image) -> None:
-        variables = image.variables
-        for name in inst.parameters:
-            if name not in variables:
-                raise InterfaceError(f"{inst.name} ({image.path.name}): no parameter {name!r}")
+    @staticmethod
+    def _parameters(inst, image) -> list[tuple[object, object]]:
+        """(variable, value) to set: the system's (optional ones the FMU lacks are skipped), then
+        the block's own start values (by FMU name)."""
+        out = [(image.variables[n], v) for n, v in inst.parameters.items() if n in image.variables]
+        by_name = {v.name: v for v in image.model_description.modelVariables}
+        return out + [(by_name[n], v) for n, v in image.block.parameters.items()]
 
     def _guard(self, live: _Instance, what: str, call, t: float = 0.0):
         try:
@@ -135,14 +147,13 @@ class Master:
             raise Fault(f"{live.name}: {what} failed at t={t:g} s: {exc}", live.name, t) from None
         return status
 
-    def _initialise(self, live: _Instance, parameters: dict, start: float, stop: float) -> None:
+    def _initialise(self, live: _Instance, parameters, start: float, stop: float) -> None:
         s = live.slave
-        variables = live.image.variables
         self._guard(live, "setupExperiment", lambda: s.setupExperiment(startTime=start, stopTime=stop))
         self._guard(live, "enterInitializationMode", s.enterInitializationMode)
         groups = {"Real": [], "Integer": [], "Boolean": []}
-        for name, value in parameters.items():
-            groups[variables[name].type].append((variables[name].valueReference, value))
+        for var, value in parameters:
+            groups[var.type].append((var.valueReference, value))
         setters = {"Real": (s.setReal, float), "Integer": (s.setInteger, int),
                    "Boolean": (s.setBoolean, bool)}
         for kind, items in groups.items():
@@ -153,32 +164,46 @@ class Master:
         self._guard(live, "exitInitializationMode", s.exitInitializationMode)
 
     def _resolve(self) -> None:
-        """Give every variable used a slot in one buffer; turn phases into ready-made ctypes calls."""
+        """Give every variable used a slot in one buffer; turn phases into ready-made ctypes calls.
+
+        Optional contract variables the FMU lacks are left out: their calls shrink, their
+        connections vanish (the input keeps its start value) and their records read NaN.
+        """
         slots: dict[tuple[str, str], int] = {}
 
         def slot(instance: str, var: str) -> int:
             return slots.setdefault((instance, var), len(slots))
 
-        # variables of one call must be contiguous: allocate them call by call
-        calls_by_phase = []
+        def present(instance: str, var: str) -> bool:
+            return var in self.instances[instance].image.variables
+
+        phases = []  # variables of one call must be contiguous: allocate them call by call
         for phase in self.system.prologue + self.system.schedule:
-            calls_by_phase.append([(inst, tuple(slot(inst, v) for v in vs))
-                                   for inst, vs in phase.calls])
-        for conn in self.system.connections:
+            calls = []
+            for inst, vs in phase.calls:
+                vs = tuple(v for v in vs if present(inst, v))
+                if phase.kind == "step" or vs:
+                    calls.append((inst, vs, tuple(slot(inst, v) for v in vs)))
+            phases.append((phase.kind, calls))
+        connections = [c for c in self.system.connections if present(*c.src) and present(*c.dst)]
+        for conn in connections:
             slot(*conn.src), slot(*conn.dst)
-        for signal_slots in self.system.records.values():
-            for key in signal_slots:
-                slot(*key)
-        self.buffer = np.zeros(len(slots))
+        self._live_slots = len(slots)
+        absent = self._live_slots  # one extra slot holding NaN for records of absent outputs
+        self.record_slots = {
+            sig: np.array([slot(*k) if present(*k) else absent for k in keys], dtype=np.intp)
+            for sig, keys in self.system.records.items()}
+        self.buffer = np.zeros(self._live_slots + 1)
+        self.buffer[absent] = math.nan
         base = self.buffer.ctypes.data
-        feeds = {c.dst: c.src for c in self.system.connections}
+        feeds = {c.dst: c.src for c in connections}
         self._slots = slots
         compiled = []
-        for phase, calls in zip(self.system.prologue + self.system.schedule, calls_by_phase):
+        for kind, calls in phases:
             entries, dst, src = [], [], []
-            for (inst_name, var_names), (_, idx) in zip(phase.calls, calls):
+            for inst_name, var_names, idx in calls:
                 live = self.instances[inst_name]
-                if phase.kind == "step":
+                if kind == "step":
                     entries.append((live, live.do_step, live.slave.component))
                     continue
                 if list(idx) != list(range(idx[0], idx[0] + len(idx))):
@@ -187,19 +212,32 @@ class Master:
                 vrs = (ctypes.c_uint * len(var_names))(
                     *[self._value_reference(live, variables, v) for v in var_names])
                 ptr = ctypes.cast(base + 8 * idx[0], ctypes.POINTER(ctypes.c_double))
-                fn = live.set_real if phase.kind == "set" else live.get_real
+                fn = live.set_real if kind == "set" else live.get_real
                 entries.append((live, fn, live.slave.component, vrs, len(var_names), ptr))
-                if phase.kind == "set":
+                if kind == "set":
                     for v, i in zip(var_names, idx):
                         if (inst_name, v) in feeds:
                             dst.append(i)
                             src.append(slots[feeds[(inst_name, v)]])
-            compiled.append((phase.kind, entries, np.array(dst, dtype=np.intp),
+            compiled.append((kind, entries, np.array(dst, dtype=np.intp),
                              np.array(src, dtype=np.intp)))
         n_pro = len(self.system.prologue)
         self._prologue, self._schedule = compiled[:n_pro], compiled[n_pro:]
-        self.record_slots = {sig: np.array([slots[k] for k in keys], dtype=np.intp)
-                             for sig, keys in self.system.records.items()}
+        self._clocks = [c for c in (self._clock(live) for live in self.instances.values()) if c]
+
+    @staticmethod
+    def _clock(live: _Instance):
+        """(instance, reader) of fmi2LastSuccessfulTime, or None where the FMU does not report it."""
+        from fmpy.fmi2 import fmi2LastSuccessfulTime
+
+        fn = live.slave._functions.get("fmi2GetRealStatus")
+        if fn is None:
+            return None
+        value = ctypes.c_double()
+        ref = ctypes.byref(value)
+        if fn(live.slave.component, fmi2LastSuccessfulTime, ref) != 0:
+            return None
+        return live, lambda: (fn(live.slave.component, fmi2LastSuccessfulTime, ref), value.value)
 
     @staticmethod
     def _value_reference(live, variables, name) -> int:
@@ -233,10 +271,19 @@ class Master:
                                       status, t)
 
     def _check_finite(self, t: float) -> None:
-        if not math.isfinite(float(self.buffer.sum())):
-            bad = np.nonzero(~np.isfinite(self.buffer))[0][0]
+        live = self.buffer[: self._live_slots]
+        if not math.isfinite(float(live.sum())):
+            bad = np.nonzero(~np.isfinite(live))[0][0]
             (inst, var), = [k for k, i in self._slots.items() if i == bad]
             raise Fault(f"{inst}: {var} = {self.buffer[bad]} at t={t:g} s", inst, t)
+
+    def _check_clocks(self, t: float) -> None:
+        """Every slave that reports its time must have reached the master's."""
+        for live, read in self._clocks:
+            status, reported = read()
+            if status == 0 and abs(reported - t) > 1e-9 * max(1.0, abs(t)):
+                raise Fault(f"{live.name}: reports time {reported:g} s after stepping to t={t:g} s "
+                            f"(time does not advance)", live.name, t)
 
     def run(self, step: float, n_steps: int, record_every: int, on_record, on_progress=None):
         """Step n_steps times; call on_record(t, values-by-signal) every record_every steps.
@@ -251,9 +298,12 @@ class Master:
         run_before, run_after, check = self._run_phases, self._run_phases, self._check_finite
         for n in range(n_steps + 1):
             t = n * step
+            self.t = t
             run_before(before, t, step)
             if n % record_every == 0 or n == n_steps:
                 check(t)
+                if n:
+                    self._check_clocks(t)
                 on_record(t, {sig: buf[idx] for sig, idx in record.items()})
             if n == n_steps:
                 break
@@ -288,6 +338,8 @@ def run_system(system: System, fmus: dict[str, Path], step: float, stop_time: fl
         master.run(step, int(round(stop_time / step)), record_every, on_record, on_progress)
     except Fault as exc:
         fault = exc
+    except KeyboardInterrupt:
+        fault = Fault(f"interrupted by the user at t={master.t:g} s", None, master.t)
     finally:
         wall = time.perf_counter() - started
         master.close()

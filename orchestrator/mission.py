@@ -70,6 +70,17 @@ class Start:
 
 
 @dataclass(frozen=True)
+class BlockSpec:
+    """A swapped-in FMU for one role (``[blocks.ocean]``, ``[blocks.vehicle]``, ``[blocks.controller]``)."""
+    fmu: Path
+    map: tuple[tuple[str, str], ...] = ()  #: (FMU variable name, contract name)
+    parameters: tuple[tuple[str, object], ...] = ()  #: (FMU parameter name, start value)
+
+
+BLOCK_ROLES = ("ocean", "vehicle", "controller")
+
+
+@dataclass(frozen=True)
 class Mission:
     wave: Wave = field(default_factory=Wave)
     drifter: DrifterModel = field(default_factory=DrifterModel)
@@ -77,6 +88,7 @@ class Mission:
     simulation: Simulation = field(default_factory=Simulation)
     drifters: tuple[Start, ...] = ()
     name: str = "mission"
+    blocks: tuple[tuple[str, BlockSpec], ...] = ()  #: (role, spec) for swapped-in FMUs
 
     @property
     def order(self) -> list[int]:
@@ -89,7 +101,7 @@ class Mission:
 
 _SECTIONS = {"wave": Wave, "drifter": DrifterModel, "controller": Controller,
              "simulation": Simulation}
-_TOP_LEVEL = set(_SECTIONS) | {"drifters", "name"}
+_TOP_LEVEL = set(_SECTIONS) | {"drifters", "name", "blocks"}
 
 
 def _number(section: str, key: str, value) -> float:
@@ -177,6 +189,38 @@ def _drifters(rows) -> tuple[Start, ...]:
     return tuple(out)
 
 
+def _blocks(table, base: Path) -> tuple[tuple[str, BlockSpec], ...]:
+    if not isinstance(table, dict):
+        raise MissionError("blocks: expected tables [blocks.ocean], [blocks.vehicle], ...")
+    out = []
+    for role, spec in table.items():
+        where = f"blocks.{role}"
+        if role not in BLOCK_ROLES:
+            raise MissionError(f"{where}: unknown role (known: {', '.join(BLOCK_ROLES)})")
+        if not isinstance(spec, dict):
+            raise MissionError(f"{where}: expected a table")
+        for key in spec:
+            if key not in ("fmu", "map", "parameters"):
+                raise MissionError(f"{where}.{key}: unknown key (known: fmu, map, parameters)")
+        if not isinstance(spec.get("fmu"), str):
+            raise MissionError(f"{where}.fmu: expected the path of an FMU file")
+        fmu = (base / spec["fmu"]).resolve()
+        if not fmu.is_file():
+            raise MissionError(f"{where}.fmu: no such file {fmu}")
+        mapping = spec.get("map", {})
+        if not isinstance(mapping, dict) or not all(isinstance(v, str) for v in mapping.values()):
+            raise MissionError(f"{where}.map: expected {{ fmu_name = \"contract_name\", ... }}")
+        params = spec.get("parameters", {})
+        if not isinstance(params, dict):
+            raise MissionError(f"{where}.parameters: expected {{ name = value, ... }}")
+        for name, value in params.items():
+            if not isinstance(value, (bool, int, float)):
+                raise MissionError(f"{where}.parameters.{name}: expected a number or boolean, "
+                                   f"got {value!r}")
+        out.append((role, BlockSpec(fmu, tuple(mapping.items()), tuple(params.items()))))
+    return tuple(out)
+
+
 def parse_override(text: str) -> tuple[list[str], object]:
     """'section.key=value' -> (['section', 'key'], value); value is TOML, else a plain string."""
     if "=" not in text:
@@ -192,14 +236,15 @@ def parse_override(text: str) -> tuple[list[str], object]:
     return keys, value
 
 
-def from_table(table: dict, name: str = "mission") -> Mission:
-    """Validate a parsed TOML table into a Mission."""
+def from_table(table: dict, name: str = "mission", base: Path | None = None) -> Mission:
+    """Validate a parsed TOML table into a Mission; relative FMU paths are taken from ``base``."""
     for key in table:
         if key not in _TOP_LEVEL:
             raise MissionError(f"{key}: unknown section (known: {', '.join(sorted(_TOP_LEVEL))})")
     parts = {key: _section(key, table[key]) for key in _SECTIONS if key in table}
     mission = Mission(**parts, drifters=_drifters(table.get("drifters", [])),
-                      name=str(table.get("name", name)))
+                      name=str(table.get("name", name)),
+                      blocks=_blocks(table.get("blocks", {}), base or Path.cwd()))
     _validate(mission)
     return mission
 
@@ -221,4 +266,4 @@ def load(path: str | Path, overrides: list[str] = ()) -> Mission:
         if not isinstance(sub, dict):
             raise MissionError(f"--set {text}: {section} is not a table")
         sub[key] = value
-    return from_table(table, name=path.stem)
+    return from_table(table, name=path.stem, base=path.resolve().parent)

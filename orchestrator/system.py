@@ -22,6 +22,7 @@ from .mission import Mission
 
 OCEAN, VEHICLE, CONTROLLER = "wave_field", "drifter", "controller"
 ROLES = (OCEAN, VEHICLE, CONTROLLER)
+BLOCK_ROLE = {"ocean": OCEAN, "vehicle": VEHICLE, "controller": CONTROLLER}  # mission name -> role
 
 
 @dataclass

@@ -1,0 +1,143 @@
+"""The block interface contract: what an FMU must offer to play a role, checked before t = 0.
+
+A third-party FMU only has to meet this contract (docs/interfaces.md).  Its variable names may
+differ: the mission maps them (``[blocks.ocean] map = { u_water = "fx" }``: FMU name -> contract
+name).  ``check`` returns one line per problem; the master refuses to start if there is any.
+"""
+from __future__ import annotations
+
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from .system import CONTROLLER, OCEAN, VEHICLE
+
+
+@dataclass(frozen=True)
+class Var:
+    name: str
+    causality: str  # "parameter", "input" or "output"
+    type: str = "Real"
+    unit: str = ""
+    required: bool = True
+    meaning: str = ""
+
+
+CONTRACT: dict[str, tuple[Var, ...]] = {
+    OCEAN: (
+        Var("x", "input", unit="m", meaning="probe position along wave propagation"),
+        Var("z", "input", unit="m", meaning="probe height, surface 0, bottom -H"),
+        Var("fx", "output", unit="m/s", meaning="horizontal water velocity at (x, z, t)"),
+        Var("fz", "output", unit="m/s", meaning="vertical water velocity, positive up"),
+        Var("H", "parameter", unit="m", required=False, meaning="water depth"),
+        Var("alpha", "parameter", unit="m2/s", required=False, meaning="wave ordering parameter"),
+        Var("k", "parameter", unit="rad/m", required=False, meaning="wavenumber"),
+        Var("omega", "parameter", unit="rad/s", required=False, meaning="frequency"),
+        Var("phi", "parameter", unit="rad", required=False, meaning="initial phase"),
+    ),
+    VEHICLE: (
+        Var("x0", "parameter", unit="m", meaning="initial position"),
+        Var("z0", "parameter", unit="m", meaning="initial height"),
+        Var("fx", "input", unit="m/s", meaning="horizontal water velocity at the vehicle"),
+        Var("fz", "input", unit="m/s", meaning="vertical water velocity, positive up"),
+        Var("u", "input", unit="m/s", meaning="commanded vertical speed through the water"),
+        Var("x", "output", unit="m", meaning="position along wave propagation"),
+        Var("z", "output", unit="m", meaning="height, surface 0, bottom -H"),
+        Var("v", "output", unit="m/s", meaning="horizontal velocity"),
+        Var("a", "output", unit="m/s2", required=False, meaning="horizontal acceleration"),
+        Var("v0", "parameter", unit="m/s", required=False, meaning="initial velocity"),
+        Var("H", "parameter", unit="m", required=False, meaning="water depth"),
+        Var("model", "parameter", type="Integer", required=False,
+            meaning="0 Lagrangian, 1 linear drag"),
+        Var("cd_over_m", "parameter", unit="1/s", required=False, meaning="drag over mass"),
+    ),
+    CONTROLLER: (
+        *(Var(n, "input", unit=u, meaning=m) for n, u, m in (
+            ("x", "m", "own position"), ("z", "m", "own height"), ("v", "m/s", "own velocity"),
+            ("a", "m/s2", "own acceleration"), ("fz", "m/s", "vertical water velocity"),
+            ("x_left", "m", "left neighbour's position"), ("v_left", "m/s", "its velocity"),
+            ("a_left", "m/s2", "its acceleration"), ("x_right", "m", "right neighbour's position"),
+            ("v_right", "m/s", "its velocity"), ("a_right", "m/s2", "its acceleration"))),
+        Var("u", "output", unit="m/s", meaning="vertical speed command through the water"),
+        Var("w", "output", unit="1", required=False, meaning="virtual control"),
+        Var("e", "output", unit="1", required=False, meaning="tracking error d - w"),
+        *(Var(n, "parameter", type=t, required=False, meaning=m) for n, t, m in (
+            ("model", "Integer", "drifter model"), ("A", "Real", "virtual-law gain"),
+            ("C", "Real", "depth-law rate"), ("M", "Real", "depth-rate bound"),
+            ("H", "Real", "water depth"), ("alpha", "Real", "wave parameter"),
+            ("k", "Real", "wave parameter"), ("omega", "Real", "wave parameter"),
+            ("phi", "Real", "wave parameter"), ("cd_over_m", "Real", "own drag over mass"),
+            ("has_left", "Boolean", "left neighbour exists"),
+            ("has_right", "Boolean", "right neighbour exists"))),
+    ),
+}
+
+
+def platform_binary(model_identifier: str) -> str:
+    from fmpy import platform, sharedLibraryExtension
+
+    return f"binaries/{platform}/{model_identifier}{sharedLibraryExtension}"
+
+
+def fmi_version(path: Path) -> str | None:
+    """fmiVersion of the FMU's modelDescription.xml, read before any FMI-version-specific parser."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            return ET.fromstring(z.read("modelDescription.xml")).get("fmiVersion")
+    except (zipfile.BadZipFile, KeyError, ET.ParseError):
+        return None
+
+
+def check(path: Path, role: str, mapping: dict[str, str] | None = None) -> list[str]:
+    """Problems that stop ``path`` from playing ``role`` (empty list: it fits).
+
+    ``mapping`` is FMU variable name -> contract name.
+    """
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    label = f"{role} block {Path(path).name}"
+    path = Path(path)
+    if not path.is_file():
+        return [f"{label}: no such FMU file {path}"]
+    version = fmi_version(path)
+    if version is None:
+        return [f"{label}: not an FMU (no readable modelDescription.xml in a zip archive)"]
+    if version != "2.0":
+        return [f"{label}: FMI version {version}, expected 2.0"]
+    try:
+        md = read_model_description(str(path), validate=False)
+    except Exception as exc:
+        return [f"{label}: cannot read modelDescription.xml ({exc})"]
+    problems = [f"{label}: fmpy validation: {p}" for p in validate_fmu(str(path))]
+    if md.coSimulation is None:
+        return problems + [f"{label}: no co-simulation interface (CoSimulation element missing)"]
+    binary = platform_binary(md.coSimulation.modelIdentifier)
+    with zipfile.ZipFile(path) as z:
+        if binary not in z.namelist():
+            problems.append(f"{label}: no binary for this platform ({binary} missing)")
+    mapping = dict(mapping or {})
+    to_fmu = {contract: fmu for fmu, contract in mapping.items()}
+    known = {v.name for v in CONTRACT[role]}
+    for fmu_name, contract in mapping.items():
+        if contract not in known:
+            problems.append(f"{label}: map {fmu_name!r} -> {contract!r}: {contract!r} is not a "
+                            f"{role} variable (known: {', '.join(sorted(known))})")
+    variables = {v.name: v for v in md.modelVariables}
+    for var in CONTRACT[role]:
+        name = to_fmu.get(var.name, var.name)
+        found = variables.get(name)
+        shown = var.name if name == var.name else f"{var.name} (mapped to {name})"
+        if found is None:
+            if var.required:
+                problems.append(f"{label}: variable {shown}: missing, expected {var.type} "
+                                f"{var.causality} [{var.unit or '1'}] ({var.meaning})")
+            continue
+        if found.causality != var.causality:
+            problems.append(f"{label}: variable {shown}: causality {found.causality}, "
+                            f"expected {var.causality}")
+        if found.type != var.type:
+            problems.append(f"{label}: variable {shown}: type {found.type}, expected {var.type}")
+    return problems

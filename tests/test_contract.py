@@ -1,0 +1,95 @@
+"""Blocks that do not fit the contract are refused before t = 0, one line per problem, exit 2."""
+import pathlib
+import re
+import subprocess
+import sys
+
+import pytest
+
+from fmu_surgery import altered, remove_variable
+from orchestrator import contract
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+FIG2 = ROOT / "examples" / "fig2.toml"
+
+
+def test_our_fmus_fit_their_roles(fmus):
+    for role, path in fmus.items():
+        assert contract.check(path, role) == []
+
+
+def test_a_block_in_the_wrong_role_is_refused_naming_every_missing_variable(fmus):
+    problems = contract.check(fmus["wave_field"], "drifter")
+    missing = {re.search(r"variable (\w+)", p).group(1) for p in problems if "missing" in p}
+    assert {"x0", "z0", "u", "v"} <= missing
+    assert all(p.startswith("drifter block wave_field.fmu: ") for p in problems)
+
+
+def _members(path):
+    import zipfile
+
+    with zipfile.ZipFile(path) as z:
+        return {n: z.read(n) for n in z.namelist()}
+
+
+def _mission_with_ocean(tmp_path, fmu, extra=""):
+    text = FIG2.read_text().replace("stop_time = 1500.0", "stop_time = 2.0")
+    text += f'\n[blocks.ocean]\nfmu = "{fmu}"\n{extra}'
+    path = tmp_path / "swapped.toml"
+    path.write_text(text)
+    return path
+
+
+def run_cli(mission, out, fmus):
+    return subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(mission), "--out",
+                           str(out), "--fmu-dir", str(pathlib.Path(fmus["drifter"]).parent)],
+                          capture_output=True, text=True, cwd=ROOT)
+
+
+BROKEN = {
+    "missing output": (lambda x: remove_variable(x, "fz"), None, "variable fz: missing"),
+    "wrong causality": (lambda x: re.sub(r'(name="x"[^>]*causality=)"input"', r'\1"local"', x),
+                        None, "variable x: causality local, expected input"),
+    "FMI 3": (lambda x: x.replace('fmiVersion="2.0"', 'fmiVersion="3.0"'), None, "FMI version 3.0"),
+    "no co-simulation": (lambda x: re.sub(r"<CoSimulation[^>]*/>", "", x), None, "no co-simulation interface"),
+    "no binary": (lambda x: x, lambda n: n.startswith("binaries/linux64"), "no binary for this platform"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BROKEN))
+def test_broken_ocean_block_is_refused_before_any_step(tmp_path, fmus, case):
+    edit, drop, expected = BROKEN[case]
+    bad = altered(fmus["wave_field"], tmp_path / "ocean.fmu", edit, drop or (lambda n: False))
+    assert _members(bad) != _members(fmus["wave_field"])  # the surgery did something
+    res = run_cli(_mission_with_ocean(tmp_path, bad), tmp_path / "out", fmus)
+    assert res.returncode == 2, res.stderr
+    assert expected in res.stderr, res.stderr
+    assert "Traceback" not in res.stderr
+    assert all(line.startswith("drifters: error: ocean") or line.startswith("drifters: error: wave_field")
+               for line in res.stderr.strip().splitlines()), res.stderr
+    assert not (tmp_path / "out" / "trajectories.csv").exists()
+
+
+def test_mapped_names_are_checked_against_the_contract(tmp_path, fmus):
+    res = run_cli(_mission_with_ocean(tmp_path, fmus["wave_field"], 'map = { fx = "speed" }'),
+                  tmp_path / "out", fmus)
+    assert res.returncode == 2
+    assert "'speed' is not a wave_field variable" in res.stderr
+
+
+def test_unknown_block_parameter_is_named(tmp_path, fmus):
+    res = run_cli(_mission_with_ocean(tmp_path, fmus["wave_field"], "parameters = { depth = 3 }"),
+                  tmp_path / "out", fmus)
+    assert res.returncode == 2 and "parameters.depth" in res.stderr
+
+
+def test_our_own_fmu_swapped_in_through_the_mission_runs(tmp_path, fmus):
+    res = run_cli(_mission_with_ocean(tmp_path, fmus["wave_field"]), tmp_path / "out", fmus)
+    assert res.returncode == 0, res.stderr
+
+
+def test_a_file_that_is_not_an_fmu_is_named(tmp_path, fmus):
+    junk = tmp_path / "junk.fmu"
+    junk.write_text("not a zip")
+    res = run_cli(_mission_with_ocean(tmp_path, junk), tmp_path / "out", fmus)
+    assert res.returncode == 2 and "not an FMU" in res.stderr
