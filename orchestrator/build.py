@@ -14,7 +14,11 @@ ROOT = Path(__file__).resolve().parents[1]
 FMU_SOURCES = ROOT / "fmus"
 SHARED = [Path(__file__).with_name(name) for name in ("physics.py", "fmu_base.py")]
 BLOCKS = {"wave_field": "drifters_wave_field.py", "drifter": "drifters_drifter.py",
-          "controller": "drifters_controller.py"}
+          "controller": "drifters_controller.py"}  # the three roles' default blocks
+EXTRA_BLOCKS = {"two_layer_wave": "drifters_two_layer_wave.py",  # other blocks meeting the contract
+                "wave_superposition": "drifters_wave_superposition.py",
+                "quadratic_drifter": "drifters_quadratic_drifter.py"}
+ALL_BLOCKS = {**BLOCKS, **EXTRA_BLOCKS}
 DEFAULT_DIR = ROOT / "build" / "fmus"
 
 
@@ -22,7 +26,7 @@ def fmu_path(block: str, directory: Path = DEFAULT_DIR) -> Path:
     return Path(directory) / f"{block}.fmu"
 
 
-def build(directory: Path = DEFAULT_DIR, blocks=tuple(BLOCKS)) -> list[Path]:
+def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]:
     """Write ``directory/<block>.fmu`` for each block; returns the paths."""
     from pythonfmu.builder import FmuBuilder
 
@@ -30,7 +34,7 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(BLOCKS)) -> list[Path]:
     directory.mkdir(parents=True, exist_ok=True)
     built = []
     for block in blocks:
-        script = FMU_SOURCES / block / BLOCKS[block]
+        script = FMU_SOURCES / block / ALL_BLOCKS[block]
         with tempfile.TemporaryDirectory(prefix=f"drifters_{block}_") as tmp:
             staged = Path(tmp) / script.name
             shutil.copy2(script, staged)
@@ -44,15 +48,15 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(BLOCKS)) -> list[Path]:
     return [Path(p) for p in built]
 
 
-def newest_source_mtime() -> float:
-    files = [FMU_SOURCES / b / s for b, s in BLOCKS.items()] + SHARED
-    return max(f.stat().st_mtime for f in files)
+def _stale(block: str, directory: Path) -> bool:
+    path = fmu_path(block, directory)
+    sources = [FMU_SOURCES / block / ALL_BLOCKS[block]] + SHARED
+    return not path.exists() or path.stat().st_mtime < max(f.stat().st_mtime for f in sources)
 
 
-def ensure_built(directory: Path = DEFAULT_DIR) -> dict[str, Path]:
-    """Build the FMUs if any is missing or older than its sources; returns block -> path."""
-    paths = {b: fmu_path(b, directory) for b in BLOCKS}
-    if not all(p.exists() for p in paths.values()) or \
-            min(p.stat().st_mtime for p in paths.values()) < newest_source_mtime():
-        build(directory)
-    return paths
+def ensure_built(directory: Path = DEFAULT_DIR, blocks=tuple(BLOCKS)) -> dict[str, Path]:
+    """Build the blocks that are missing or older than their sources; returns block -> path."""
+    stale = [b for b in blocks if _stale(b, Path(directory))]
+    if stale:
+        build(directory, stale)
+    return {b: fmu_path(b, directory) for b in blocks}

@@ -15,7 +15,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variab
 UNITS = {
     "m": {"m": 1}, "s": {"s": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
     "m2/s": {"m": 2, "s": -1}, "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1},
-    "rad/m": {"rad": 1, "m": -1}, "1/s": {"s": -1}, "1": {},
+    "rad/m": {"rad": 1, "m": -1}, "1/s": {"s": -1}, "1/m": {"m": -1}, "1": {},
 }
 
 

@@ -189,6 +189,19 @@ def _drifters(rows) -> tuple[Start, ...]:
     return tuple(out)
 
 
+def _block_fmu(where: str, name: str, base: Path) -> Path:
+    """A path to an FMU file (relative to the mission), or one of this project's block names."""
+    from . import build
+
+    if not name.endswith(".fmu") and name in build.ALL_BLOCKS:
+        return build.ensure_built(blocks=(name,))[name]
+    fmu = (base / name).resolve()
+    if not fmu.is_file():
+        raise MissionError(f"{where}.fmu: no such file {fmu} (project blocks: "
+                           f"{', '.join(build.ALL_BLOCKS)})")
+    return fmu
+
+
 def _blocks(table, base: Path) -> tuple[tuple[str, BlockSpec], ...]:
     if not isinstance(table, dict):
         raise MissionError("blocks: expected tables [blocks.ocean], [blocks.vehicle], ...")
@@ -203,10 +216,9 @@ def _blocks(table, base: Path) -> tuple[tuple[str, BlockSpec], ...]:
             if key not in ("fmu", "map", "parameters"):
                 raise MissionError(f"{where}.{key}: unknown key (known: fmu, map, parameters)")
         if not isinstance(spec.get("fmu"), str):
-            raise MissionError(f"{where}.fmu: expected the path of an FMU file")
-        fmu = (base / spec["fmu"]).resolve()
-        if not fmu.is_file():
-            raise MissionError(f"{where}.fmu: no such file {fmu}")
+            raise MissionError(f"{where}.fmu: expected the path of an FMU file or a project "
+                               f"block name")
+        fmu = _block_fmu(where, spec["fmu"], base)
         mapping = spec.get("map", {})
         if not isinstance(mapping, dict) or not all(isinstance(v, str) for v in mapping.values()):
             raise MissionError(f"{where}.map: expected {{ fmu_name = \"contract_name\", ... }}")

@@ -22,7 +22,7 @@ _TINY = 1e-12  # floor for sqrt(1 - d^2) at the surface and the bottom, where (1
 
 
 class _Scalar:
-    sin, cos, tanh, sqrt, exp = math.sin, math.cos, math.tanh, math.sqrt, math.exp
+    sin, cos, tanh, sqrt, exp, log = math.sin, math.cos, math.tanh, math.sqrt, math.exp, math.log
 
     @staticmethod
     def clip(x, lo, hi):
@@ -34,7 +34,7 @@ class _Scalar:
 
 
 class _Array:
-    sin, cos, tanh, sqrt, exp = np.sin, np.cos, np.tanh, np.sqrt, np.exp
+    sin, cos, tanh, sqrt, exp, log = np.sin, np.cos, np.tanh, np.sqrt, np.exp, np.log
     clip, maximum = staticmethod(np.clip), staticmethod(np.maximum)
 
 
@@ -216,3 +216,53 @@ def gain_limits(model, M, epsilon, A, alpha, k, omega, H, cd_over_m=0.0):
             hi = mid
     C_min = derivative_bound(model, A, alpha, k, omega, H, cd_over_m) * (1.0 + epsilon)
     return lo, C_min
+
+
+# --- other blocks that meet the contract (not in the paper's analysis) ---------------------------
+
+def flow_two_layer(x, z, t, H, a, z_u, k, omega, phi):
+    """Water velocity (fx, fz) [m/s] of the linear two-layer interfacial wave behind (4).
+
+    Upper layer (thickness z_u, -z_u < z <= 0) moves uniformly at (a omega/(z_u k)) sin(theta), the
+    lower one (thickness H - z_u) at -(a omega/((H - z_u) k)) sin(theta), so the column carries no
+    net flux; the interface sits at -z_u - a sin(theta).  fz is linear in depth in each layer, 0 at
+    the surface and the bottom, a omega cos(theta) at the interface (continuity holds in each layer).
+    """
+    m = _ns(x, z, t)
+    th = k * x - omega * t + phi
+    s, c = m.sin(th), m.cos(th)
+    z_l = H - z_u
+    upper = z > -z_u
+    fx_up, fz_up = a * omega / (z_u * k) * s, -z / z_u * a * omega * c
+    fx_lo, fz_lo = -a * omega / (z_l * k) * s, (z + H) / z_l * a * omega * c
+    if m is _Array:
+        return np.where(upper, fx_up, fx_lo), np.where(upper, fz_up, fz_lo)
+    return (fx_up, fz_up) if upper else (fx_lo, fz_lo)
+
+
+def flow_superposition(x, z, t, H, waves):
+    """Sum of mode-1 waves (1); ``waves`` is a sequence of (alpha, k, omega, phi)."""
+    fx = fz = 0.0
+    for alpha, k, omega, phi in waves:
+        if alpha != 0.0:
+            gx, gz = flow(x, z, t, H, alpha, k, omega, phi)
+            fx, fz = fx + gx, fz + gz
+    return fx, fz
+
+
+def quadratic_drag_step(x, z, v, fx, fz, u, dt, H, cq_over_m):
+    """State after dt of dv/dt = -c (v - fx)|v - fx| (quadratic drag), inputs held, exactly.
+
+    With r = v - fx: r(t) = r0 / (1 + c |r0| t), and x gains fx t + sgn(r0) ln(1 + c |r0| t) / c.
+    """
+    m = _ns(x, z, v)
+    r0 = v - fx
+    grow = 1.0 + cq_over_m * abs(r0) * dt
+    x_new = x + fx * dt + sgn(r0) * m.log(grow) / cq_over_m
+    v_new = fx + r0 / grow
+    return x_new, m.clip(z + (fz + u) * dt, -H, 0.0), v_new
+
+
+def quadratic_drag_acceleration(v, fx, cq_over_m):
+    """dv/dt = -c (v - fx)|v - fx| [m/s^2]."""
+    return -cq_over_m * (v - fx) * abs(v - fx)

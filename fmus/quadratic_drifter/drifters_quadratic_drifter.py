@@ -1,0 +1,34 @@
+"""Vehicle plant FMU: a second-order drifter with quadratic drag (the paper's nonlinear second order)."""
+from drifters_quadratic_drifter_core import fmu_base, physics  # bundled by `drifters build`
+
+
+class QuadraticDrifter(fmu_base.Slave):
+    author = "drifters project"
+    description = "Drifter with quadratic drag dv/dt = -cq_over_m (v - fx)|v - fx|; dz/dt = fz + u"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.parameter("cq_over_m", 40.0, "quadratic drag coefficient over mass", "1/m")
+        self.parameter("H", 100.0, "water depth", "m")
+        self.parameter("x0", 0.0, "initial position along the wave propagation direction", "m")
+        self.parameter("z0", -50.0, "initial height (surface 0, bottom -H)", "m")
+        self.parameter("v0", 0.0, "initial horizontal velocity", "m/s")
+        self.input("fx", 0.0, "horizontal water velocity at the drifter", "m/s")
+        self.input("fz", 0.0, "vertical water velocity at the drifter, positive up", "m/s")
+        self.input("u", 0.0, "commanded vertical speed through the water, positive up", "m/s")
+        self.output("x", "position along the wave propagation direction", "m")
+        self.output("z", "height (surface 0, bottom -H)", "m")
+        self.output("v", "horizontal velocity", "m/s")
+        self.output("a", "horizontal acceleration", "m/s2")
+        self.start()
+        self.refresh()
+
+    def start(self):
+        self.x, self.z, self.v = self.x0, min(max(self.z0, -self.H), 0.0), self.v0
+
+    def advance(self, t, dt):
+        self.x, self.z, self.v = physics.quadratic_drag_step(
+            self.x, self.z, self.v, self.fx, self.fz, self.u, dt, self.H, self.cq_over_m)
+
+    def refresh(self):
+        self.a = physics.quadratic_drag_acceleration(self.v, self.fx, self.cq_over_m)

@@ -1,0 +1,25 @@
+"""Ocean flow probe FMU: a two-layer interfacial internal wave (the model behind (4))."""
+from drifters_two_layer_wave_core import fmu_base, physics  # bundled by `drifters build`
+
+
+class TwoLayerWave(fmu_base.Slave):
+    author = "drifters project"
+    description = "Two-layer interfacial internal wave, probed at (x, z); z up, surface 0, bottom -H"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.parameter("H", 100.0, "water depth", "m")
+        self.parameter("a", 5.0, "interface displacement amplitude", "m")
+        self.parameter("z_u", 30.0, "upper-layer thickness (interface at rest at z = -z_u)", "m")
+        self.parameter("k", 0.12566370614359174, "horizontal wavenumber", "rad/m")
+        self.parameter("omega", 0.12566370614359174, "wave frequency", "rad/s")
+        self.parameter("phi", 0.0, "initial phase", "rad")
+        self.input("x", 0.0, "probe position along the wave propagation direction", "m")
+        self.input("z", -50.0, "probe height (surface 0, bottom -H)", "m")
+        self.output("fx", "horizontal water velocity at (x, z, t)", "m/s")
+        self.output("fz", "vertical water velocity at (x, z, t), positive up", "m/s")
+        self.refresh()
+
+    def refresh(self):
+        self.fx, self.fz = physics.flow_two_layer(self.x, self.z, self._time, self.H, self.a,
+                                                  self.z_u, self.k, self.omega, self.phi)

@@ -1,0 +1,33 @@
+"""Ocean flow probe FMU: up to four superposed mode-1 internal waves (1) (the paper's future work)."""
+from drifters_wave_superposition_core import fmu_base, physics  # bundled by `drifters build`
+
+WAVES = 4
+
+
+class WaveSuperposition(fmu_base.Slave):
+    author = "drifters project"
+    description = "Sum of up to 4 mode-1 internal waves (1), probed at (x, z); alpha_i = 0 switches wave i off"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.parameter("H", 100.0, "water depth", "m")
+        for i in range(1, WAVES + 1):
+            self.parameter(f"alpha{i}", 10.0 if i == 1 else 0.0, f"wave {i}: ordering parameter", "m2/s")
+            self.parameter(f"k{i}", 0.12566370614359174, f"wave {i}: wavenumber", "rad/m")
+            self.parameter(f"omega{i}", 0.12566370614359174, f"wave {i}: frequency", "rad/s")
+            self.parameter(f"phi{i}", 0.0, f"wave {i}: initial phase", "rad")
+        self.input("x", 0.0, "probe position along the wave propagation direction", "m")
+        self.input("z", -50.0, "probe height (surface 0, bottom -H)", "m")
+        self.output("fx", "horizontal water velocity at (x, z, t)", "m/s")
+        self.output("fz", "vertical water velocity at (x, z, t), positive up", "m/s")
+        self._waves = ()
+        self.start()
+        self.refresh()
+
+    def start(self):
+        self._waves = tuple((getattr(self, f"alpha{i}"), getattr(self, f"k{i}"),
+                             getattr(self, f"omega{i}"), getattr(self, f"phi{i}"))
+                            for i in range(1, WAVES + 1))
+
+    def refresh(self):
+        self.fx, self.fz = physics.flow_superposition(self.x, self.z, self._time, self.H, self._waves)
