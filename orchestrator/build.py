@@ -12,7 +12,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 FMU_SOURCES = ROOT / "fmus"
-SHARED = [Path(__file__).with_name(name) for name in ("physics.py", "fmu_base.py")]
+SHARED = [Path(__file__).with_name(name)
+          for name in ("physics.py", "fmu_base.py", "estimation.py", "autonomy.py")]
 BLOCKS = {"wave_field": "drifters_wave_field.py", "drifter": "drifters_drifter.py",
           "controller": "drifters_controller.py"}  # the three roles' default blocks
 EXTRA_BLOCKS = {"two_layer_wave": "drifters_two_layer_wave.py",  # other blocks meeting the contract

@@ -1,30 +1,73 @@
 """mission -> system graph -> master -> Results: the co-simulation data path in one function."""
 from __future__ import annotations
 
+import time
 from pathlib import Path
+
+import numpy as np
 
 from . import build as fmu_build
 from . import system as system_mod
-from .master import Block, run_system
+from .autonomy import DONE, FAILED
+from .master import Block, Fault, Master
 from .mission import Mission
-from .results import SIGNALS, Results
+from .results import Results
+
+
+def blocks_for(mission: Mission, fmus: dict[str, Path] | None = None) -> dict[str, Block]:
+    """Our FMUs (built if needed) for each role, replaced by the mission's ``[blocks.*]``."""
+    blocks = {role: Block(path) for role, path in (fmus or fmu_build.ensure_built()).items()}
+    for role, spec in mission.blocks:
+        blocks[system_mod.BLOCK_ROLE[role]] = Block(spec.fmu, dict(spec.map), dict(spec.parameters))
+    return blocks
+
+
+def mission_over(phase: np.ndarray) -> str | None:
+    """Why the run should stop at this record: "done" (all surfaced) or "failed", else None."""
+    if np.any(phase == FAILED):
+        return "failed"
+    if phase.size and np.all(phase == DONE):
+        return "done"
+    return None
 
 
 def simulate(mission: Mission, fmus: dict[str, Path] | None = None, progress=None) -> Results:
-    """Co-simulate the mission on the FMUs (default: ours, built if needed; the mission's
-    ``[blocks.*]`` replace single roles)."""
-    blocks = {role: Block(path) for role, path in (fmus or fmu_build.ensure_built()).items()}
-    for role, spec in mission.blocks:
-        blocks[system_mod.BLOCK_ROLE[role]] = Block(spec.fmu, dict(spec.map),
-                                                    dict(spec.parameters))
+    """Co-simulate the mission on the FMUs; the run ends at stop_time, when every drifter has
+    surfaced, or when an estimator fails (the error says which drifter and why)."""
     system = system_mod.build(mission)
     results = Results.empty(mission, source="co-simulation")
+    outcome = {}
 
     def on_record(t, values):
-        results.append(t, *(values[s] for s in SIGNALS))
+        results.append(t, values)
+        outcome["why"] = mission_over(values["phase"])
+        return outcome["why"]
 
     sim = mission.simulation
-    steps, wall, fault = run_system(system, blocks, sim.step, sim.n_steps * sim.step,
-                                    sim.record_every, on_record, progress)
-    results.finish(wall_s=wall, fmu_steps=steps, error=str(fault) if fault else None)
+    master = Master(system, blocks_for(mission, fmus))
+    error, started = None, time.perf_counter()
+    try:
+        master.setup(0.0, sim.n_steps * sim.step)
+        started = time.perf_counter()
+        master.run(sim.step, sim.n_steps, sim.record_every, on_record, progress)
+        if outcome.get("why") == "failed":
+            error = _estimation_failure(master, mission, results)
+    except Fault as exc:
+        error = str(exc)
+    except KeyboardInterrupt:
+        error = f"interrupted by the user at t={master.t:g} s"
+    finally:
+        wall = time.perf_counter() - started
+        master.close()
+    results.finish(wall_s=wall, fmu_steps=master.steps_done, error=error)
     return results
+
+
+def _estimation_failure(master: Master, mission: Mission, results: Results) -> str:
+    phase = results["phase"][-1]
+    lines = []
+    for i in np.nonzero(phase == FAILED)[0]:
+        reason = master.read_string(system_mod.names(int(i))[2], "failure") or "no reason given"
+        lines.append(f"drifter {i}: {reason}")
+    return (f"estimation failed at t={results.times[-1]:g} s, mission stopped before the "
+            f"rendezvous: " + "; ".join(lines))

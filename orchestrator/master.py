@@ -190,8 +190,14 @@ class Master:
             slot(*conn.src), slot(*conn.dst)
         self._live_slots = len(slots)
         absent = self._live_slots  # one extra slot holding NaN for records of absent outputs
+        fetched = {(inst, v) for kind, calls in phases if kind == "get" for inst, vs, _ in calls
+                   for v in vs}
+        for keys in self.system.records.values():
+            for key in keys:
+                if present(*key) and key not in fetched:
+                    raise MasterError(f"internal: recorded {key} is never read by a get phase")
         self.record_slots = {
-            sig: np.array([slot(*k) if present(*k) else absent for k in keys], dtype=np.intp)
+            sig: np.array([slots[k] if present(*k) else absent for k in keys], dtype=np.intp)
             for sig, keys in self.system.records.items()}
         self.buffer = np.zeros(self._live_slots + 1)
         self.buffer[absent] = math.nan
@@ -288,6 +294,7 @@ class Master:
     def run(self, step: float, n_steps: int, record_every: int, on_record, on_progress=None):
         """Step n_steps times; call on_record(t, values-by-signal) every record_every steps.
 
+        A truthy return from on_record ends the run there (returns that time; None otherwise).
         Raises Fault on a failed call or a non-finite value; everything recorded before stays.
         """
         self._run_phases(self._prologue, 0.0, step)
@@ -304,12 +311,21 @@ class Master:
                 check(t)
                 if n:
                     self._check_clocks(t)
-                on_record(t, {sig: buf[idx] for sig, idx in record.items()})
+                if on_record(t, {sig: buf[idx] for sig, idx in record.items()}):
+                    return t  # the observer asked to stop (mission over or failed)
             if n == n_steps:
                 break
             run_after(after, t, step)
             if on_progress is not None:
                 on_progress(n + 1)
+
+    def read_string(self, instance: str, name: str) -> str:
+        """A String variable of a healthy instance (diagnostics, off the hot path)."""
+        live = self.instances[instance]
+        var = live.image.variables.get(name)
+        if var is None or var.type != "String" or live.failed:
+            return ""
+        return live.slave.getString([var.valueReference])[0].decode(errors="replace")
 
     def close(self) -> None:
         """Terminate and free every healthy instance; never touch one that failed."""

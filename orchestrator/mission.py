@@ -51,7 +51,7 @@ class Simulation:
     stop_time: float = 1500.0  #: [s]
     record_interval: float = 1.0  #: [s], rounded to a whole number of steps
     tolerance: float = 0.05  #: spread [m] below which the drifters count as met
-    reference_substeps: int = 4  #: RK4 steps of the monolithic reference per communication step
+    reference_substeps: int = 1  #: RK4 steps of the monolithic reference per communication step
 
     @property
     def n_steps(self) -> int:
@@ -60,6 +60,18 @@ class Simulation:
     @property
     def record_every(self) -> int:
         return max(1, int(round(self.record_interval / self.step)))
+
+
+@dataclass(frozen=True)
+class Plan:
+    """``[mission]``: which phases run, and how the drifters estimate and surface."""
+    estimate: bool = True  #: estimate the wave first (False: the controllers are given the truth)
+    surface: bool = True  #: surface together once met (False: rendezvous until stop_time)
+    dwell_time: float = 60.0  #: a drifter is ready once met for this long [s]
+    noise: float = 0.0  #: measurement noise, a fraction of each signal's scale (docs/estimation.md)
+    seed: int = 0  #: seed of the noise
+    z1: float | None = None  #: first estimation depth [m] (default: the estimator chooses)
+    z2: float | None = None  #: second estimation depth [m]
 
 
 @dataclass(frozen=True)
@@ -86,6 +98,7 @@ class Mission:
     drifter: DrifterModel = field(default_factory=DrifterModel)
     controller: Controller = field(default_factory=Controller)
     simulation: Simulation = field(default_factory=Simulation)
+    plan: Plan = field(default_factory=Plan)
     drifters: tuple[Start, ...] = ()
     name: str = "mission"
     blocks: tuple[tuple[str, BlockSpec], ...] = ()  #: (role, spec) for swapped-in FMUs
@@ -100,7 +113,8 @@ class Mission:
 
 
 _SECTIONS = {"wave": Wave, "drifter": DrifterModel, "controller": Controller,
-             "simulation": Simulation}
+             "simulation": Simulation, "mission": Plan}
+_FIELDS = {"mission": "plan"}  # section name -> Mission field, where they differ
 _TOP_LEVEL = set(_SECTIONS) | {"drifters", "name", "blocks"}
 
 
@@ -124,7 +138,11 @@ def _section(name: str, table) -> object:
             known = ", ".join(f.name for f in cls.__dataclass_fields__.values())
             raise MissionError(f"{name}.{key}: unknown key (known: {known})")
         default = getattr(defaults, key)
-        if isinstance(default, str):
+        if isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise MissionError(f"{name}.{key}: expected true or false, got {value!r}")
+            values[key] = value
+        elif isinstance(default, str):
             if not isinstance(value, str):
                 raise MissionError(f"{name}.{key}: expected a string, got {value!r}")
             values[key] = value
@@ -163,6 +181,22 @@ def _validate(m: Mission) -> None:
               "reference_substeps")
     if s.step > s.stop_time:
         raise MissionError(f"simulation.step: larger than stop_time ({s.step} > {s.stop_time})")
+    p = m.plan
+    if p.noise < 0:
+        raise MissionError(f"mission.noise: must be >= 0, got {p.noise!r}")
+    if not p.dwell_time > 0:
+        raise MissionError(f"mission.dwell_time: must be > 0, got {p.dwell_time!r}")
+    for key in ("z1", "z2"):
+        z = getattr(p, key)
+        if z is not None and not -m.wave.H < z < 0:
+            raise MissionError(f"mission.{key}: estimation depth must lie inside the water column "
+                               f"(-H, 0) = ({-m.wave.H:g}, 0), got {z!r}")
+        if z is not None and abs(math.cos(math.pi * z / m.wave.H)) < 1e-9:
+            raise MissionError(f"mission.{key}: mid-depth has no horizontal flow to time, got {z!r}")
+    if p.z1 is not None and p.z2 is not None and \
+            abs(math.cos(math.pi * p.z1 / m.wave.H) ** 2 - math.cos(math.pi * p.z2 / m.wave.H) ** 2) < 1e-6:
+        raise MissionError(f"mission.z2: must differ from z1 (and from its mirror image about "
+                           f"mid-depth, -H - z1), got z1 = {p.z1!r}, z2 = {p.z2!r}")
     if len(m.drifters) < 2:
         raise MissionError(f"drifters: a rendezvous needs at least 2 [[drifters]], "
                            f"got {len(m.drifters)}")
@@ -253,7 +287,7 @@ def from_table(table: dict, name: str = "mission", base: Path | None = None) -> 
     for key in table:
         if key not in _TOP_LEVEL:
             raise MissionError(f"{key}: unknown section (known: {', '.join(sorted(_TOP_LEVEL))})")
-    parts = {key: _section(key, table[key]) for key in _SECTIONS if key in table}
+    parts = {_FIELDS.get(key, key): _section(key, table[key]) for key in _SECTIONS if key in table}
     mission = Mission(**parts, drifters=_drifters(table.get("drifters", [])),
                       name=str(table.get("name", name)),
                       blocks=_blocks(table.get("blocks", {}), base or Path.cwd()))

@@ -1,100 +1,144 @@
 """Monolithic closed loop (no FMI): the independent check on the co-simulation.
 
-The same physics functions, but the continuous-time loop: the controller acts at every RK4 stage
-(not once per communication step with the inputs held), integrated with a fixed step of
-``step / reference_substeps``.  The co-simulation converges to this as its step shrinks.
+The same physics and the same mission logic (autonomy.DrifterLogic, one per drifter), but the loop
+is closed in continuous time: each drifter's command is re-evaluated at every RK4 stage from the
+current state (not held over the communication step), with a fixed RK4 step of
+``step / reference_substeps``.  The logic's decisions (estimator samples, consensus, readiness) are
+taken at the communication points, as in the co-simulation, so both see the same samples schedule.
 """
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
 
-from . import physics
+from . import autonomy, estimation, physics
+from .cosim import mission_over
 from .mission import Mission
 from .results import Results
 
 
 class _Loop:
-    """The closed loop of all drifters, vectorised, in line-graph order."""
+    """All drifters' closed loop in line-graph order (index 0 = smallest initial x)."""
 
     def __init__(self, mission: Mission):
-        w, dm, c = mission.wave, mission.drifter, mission.controller
-        self.mission = mission
-        self.model = dm.model_id
-        n = len(mission.drifters)
-        self.has_left = np.ones(n)
-        self.has_left[0] = 0.0
-        self.has_right = np.ones(n)
-        self.has_right[-1] = 0.0
+        w, dm = mission.wave, mission.drifter
+        self.model, self.c, self.H = dm.model_id, dm.cd_over_m, w.H
         self.wave = (w.H, w.alpha, w.k, w.omega, w.phi)
-        self.gains = (c.A, c.C, c.M)
-        self.c = dm.cd_over_m
+        n = len(mission.drifters)
+        self.n = n
+        self.logic = [autonomy.DrifterLogic(autonomy.settings_for(mission, i, n)) for i in range(n)]
         self.left = np.maximum(np.arange(n) - 1, 0)  # line ends point at themselves (weight 0)
         self.right = np.minimum(np.arange(n) + 1, n - 1)
+        self.has_left = (np.arange(n) > 0) * 1.0
+        self.has_right = (np.arange(n) < n - 1) * 1.0
+        self.take_snapshot()
 
-    def _neighbours(self, y):
-        return y[self.left], y[self.right]
-
-    def signals(self, t, x, z, v_state):
-        """Everything a drifter and its controller see at (t, state): v, a, fx, fz, u, w, e."""
-        H, alpha, k, omega, phi = self.wave
+    def measure(self, t, x, z, vs):
+        """Per drifter: v, a, fz as its sensors see them at (t, state)."""
         fx, fz = physics.flow(x, z, t, *self.wave)
-        v = physics.drifter_velocity(self.model, v_state, fx)
+        v = physics.drifter_velocity(self.model, vs, fx)
         a = (physics.drag_acceleration(v, fx, self.c) if self.model == physics.DRAG
              else np.zeros_like(x))
-        (xl, xr), (vl, vr), (al, ar) = self._neighbours(x), self._neighbours(v), self._neighbours(a)
-        A, C, M = self.gains
-        u, w, e = physics.controller_outputs(
-            self.model, A, C, M, H, alpha, k, omega, phi, self.c, t,
-            x, z, v, a, fz, xl, vl, al, xr, vr, ar, self.has_left, self.has_right)
-        return v, a, fx, fz, u, w, e
+        return v, a, fx, fz
 
-    def rhs(self, t, x, z, v_state):
-        v, a, fx, fz, u, _, _ = self.signals(t, x, z, v_state)
+    def commands(self, t, x, z, v, a, fz):
+        """(u, w, e) of every drifter, vectorised per phase (what DrifterLogic.command computes)."""
+        phase, params, target, s = self.snapshot
+        l, r = self.left, self.right
+        out = np.zeros((3, self.n))
+        rv = phase == autonomy.RENDEZVOUS
+        if rv.any():
+            alpha, k, omega, phi = params
+            out[:, rv] = np.array(physics.controller_outputs(
+                self.model, s.A, s.C, s.M, s.H, alpha, k, omega, phi, s.cd_over_m, t,
+                x, z, v, a, fz, x[l], v[l], a[l], x[r], v[r], a[r],
+                self.has_left, self.has_right))[:, rv]
+        keep = (phase == autonomy.ESTIMATE) | (phase == autonomy.CONSENSUS)
+        if keep.any():
+            held = np.where(np.isnan(target), z, target)
+            out[0, keep] = estimation.depth_keeping_command(z, held, fz, s.keep_gain, s.M)[keep]
+        out[0, phase == autonomy.SURFACE] = (-fz + s.M)[phase == autonomy.SURFACE]
+        stay = (phase == autonomy.DONE) | (phase == autonomy.FAILED)
+        out[0, stay] = -fz[stay]
+        return out
+
+    def take_snapshot(self):
+        """The logic's state that the commands depend on, as arrays (fixed within a step)."""
+        phase = np.array([lg.phase for lg in self.logic])
+        params = np.array([lg.params if lg.params is not None else (0.0, 0.0, 0.0, 0.0)
+                           for lg in self.logic]).T
+        target = np.array([np.nan if (t := (lg.estimator.target_depth() if lg.phase == autonomy.ESTIMATE
+                                            else lg.z_hold)) is None else t for lg in self.logic])
+        self.snapshot = (phase, params, target, self.logic[0].s)
+
+    def rhs(self, t, x, z, vs):
+        v, a, fx, fz = self.measure(t, x, z, vs)
+        u = self.commands(t, x, z, v, a, fz)[0]
         dz = fz + u
-        held = ((z >= 0.0) & (dz > 0.0)) | ((z <= -self.wave[0]) & (dz < 0.0))
+        held = ((z >= 0.0) & (dz > 0.0)) | ((z <= -self.H) & (dz < 0.0))
         if held.any():  # held in the water column
             dz = np.where(held, 0.0, dz)
         return v, dz, a
 
     def rk4(self, t, h, x, z, v):
-        H = self.wave[0]
+        clip = lambda q: np.clip(q, -self.H, 0.0)  # noqa: E731
         k1 = self.rhs(t, x, z, v)
-        k2 = self.rhs(t + h / 2, x + h / 2 * k1[0], np.clip(z + h / 2 * k1[1], -H, 0), v + h / 2 * k1[2])
-        k3 = self.rhs(t + h / 2, x + h / 2 * k2[0], np.clip(z + h / 2 * k2[1], -H, 0), v + h / 2 * k2[2])
-        k4 = self.rhs(t + h, x + h * k3[0], np.clip(z + h * k3[1], -H, 0), v + h * k3[2])
-        return tuple(s + h / 6 * (a + 2 * b + 2 * c + d)
-                     for s, a, b, c, d in zip((x, z, v), k1, k2, k3, k4))
+        k2 = self.rhs(t + h / 2, x + h / 2 * k1[0], clip(z + h / 2 * k1[1]), v + h / 2 * k1[2])
+        k3 = self.rhs(t + h / 2, x + h / 2 * k2[0], clip(z + h / 2 * k2[1]), v + h / 2 * k2[2])
+        k4 = self.rhs(t + h, x + h * k3[0], clip(z + h * k3[1]), v + h * k3[2])
+        x, z, v = (s + h / 6 * (a + 2 * b + 2 * c + d)
+                   for s, a, b, c, d in zip((x, z, v), k1, k2, k3, k4))
+        return x, clip(z), v
+
+    def decide(self, t, h, x, z, v, a, fz):
+        """Every drifter's logic takes its samples at t; neighbours' broadcasts are one step old."""
+        before = [autonomy.Broadcast(**vars(lg.broadcast)) for lg in self.logic]
+        n = self.n
+        for i, logic in enumerate(self.logic):
+            l, r = max(i - 1, 0), min(i + 1, n - 1)
+            logic.advance(t, h, x[i], z[i], v[i], a[i], fz[i], x[l], x[r], before[l], before[r])
+        self.take_snapshot()
 
 
 def simulate(mission: Mission, progress=None) -> Results:
     """Integrate the mission's closed loop monolithically; records as the co-simulation does."""
     started = time.perf_counter()
     order = np.array(mission.order)
+    inverse = np.argsort(order)
     loop = _Loop(mission)
     sim = mission.simulation
     x = np.array([mission.drifters[i].x for i in order], float)
-    z = np.array([mission.drifters[i].z for i in order], float)
-    v = np.array([mission.drifters[i].v for i in order], float)
+    z = np.clip(np.array([mission.drifters[i].z for i in order], float), -mission.wave.H, 0.0)
+    vs = np.array([mission.drifters[i].v for i in order], float)
     results = Results.empty(mission, source="reference")
     h = sim.step / sim.reference_substeps
-    H = mission.wave.H
-    inverse = np.argsort(order)
-
-    def record(t):
-        vv, _, _, _, u, w, e = loop.signals(t, x, z, v)
-        results.append(t, *(q[inverse] for q in (x, z, vv, u, w, e)))
-
-    record(0.0)
-    for n in range(sim.n_steps):
-        t0 = n * sim.step
+    error = None
+    for n in range(sim.n_steps + 1):
+        t = n * sim.step
+        v, a, _, fz = loop.measure(t, x, z, vs)
+        if n % sim.record_every == 0 or n == sim.n_steps:
+            u, w, e = loop.commands(t, x, z, v, a, fz)
+            b = [lg.broadcast for lg in loop.logic]
+            values = {"x": x, "z": z, "v": v, "u": u, "w": w, "e": e,
+                      "phase": np.array([q.phase for q in b], float),
+                      **{f"{p}_hat": np.array([getattr(q, f"{p}_hat") if q.has_estimate else math.nan
+                                               for q in b]) for p in ("alpha", "k", "omega", "phi")}}
+            results.append(t, {k: np.asarray(q)[inverse] for k, q in values.items()})
+            why = mission_over(values["phase"])
+            if why == "failed":
+                error = "estimation failed at t=%g s: " % t + "; ".join(
+                    f"drifter {order[i]}: {lg.failure}" for i, lg in enumerate(loop.logic)
+                    if lg.phase == autonomy.FAILED)
+            if why:
+                break
+        if n == sim.n_steps:
+            break
+        loop.decide(t, sim.step, x, z, v, a, fz)
         for j in range(sim.reference_substeps):
-            x, z, v = loop.rk4(t0 + j * h, h, x, z, v)
-            z = np.clip(z, -H, 0.0)
-        if (n + 1) % sim.record_every == 0 or n + 1 == sim.n_steps:
-            record((n + 1) * sim.step)
+            x, z, vs = loop.rk4(t + j * h, h, x, z, vs)
         if progress is not None:
             progress(n + 1)
-    results.finish(wall_s=time.perf_counter() - started, fmu_steps=0)
+    results.finish(wall_s=time.perf_counter() - started, fmu_steps=0, error=error)
     return results

@@ -8,7 +8,7 @@ Call order per communication step t_n -> t_n + h (all values at t_n are fresh, n
 
 1. ocean_i   set x, z;            get fx, fz       (flow at the drifter at t_n)
 2. vehicle_i set fx, fz;          get v, a         (feedthrough: Lagrangian v = fx, drag a)
-3. ctrl_i    set own and neighbours' signals; get u, w, e
+3. ctrl_i    set own and neighbours' signals; get u, w, e and its broadcast (phase, estimates, ...)
    -- the master records t_n here --
 4. vehicle_i set u; doStep;       get x, z         (state at t_n + h, inputs held over the step)
 5. ocean_i, ctrl_i doStep                          (advance their clocks / internal state)
@@ -17,11 +17,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from . import physics
+from . import autonomy, estimation, physics
 from .mission import Mission
 
 OCEAN, VEHICLE, CONTROLLER = "wave_field", "drifter", "controller"
 ROLES = (OCEAN, VEHICLE, CONTROLLER)
+ESTIMATES = ("alpha_hat", "k_hat", "omega_hat", "phi_hat")
 BLOCK_ROLE = {"ocean": OCEAN, "vehicle": VEHICLE, "controller": CONTROLLER}  # mission name -> role
 
 
@@ -63,6 +64,10 @@ def build(mission: Mission) -> System:
     w, dm, c = mission.wave, mission.drifter, mission.controller
     order = mission.order
     n = len(order)
+    plan = mission.plan
+    # the truth sizes the simulated sensor noise only (docs/estimation.md)
+    scales = {f"scale_{k}": v for k, v in
+              estimation.signal_scales(w.H, w.alpha, w.k, w.omega).items()}
     instances, connections = [], []
     for pos, i in enumerate(order):
         start = mission.drifters[i]
@@ -71,10 +76,13 @@ def build(mission: Mission) -> System:
             Instance(ocean, OCEAN, dict(H=w.H, alpha=w.alpha, k=w.k, omega=w.omega, phi=w.phi)),
             Instance(vehicle, VEHICLE, dict(model=dm.model_id, cd_over_m=dm.cd_over_m, H=w.H,
                                            x0=start.x, z0=start.z, v0=start.v)),
-            Instance(ctrl, CONTROLLER, dict(model=dm.model_id, A=c.A, C=c.C, M=c.M, H=w.H,
-                                            alpha=w.alpha, k=w.k, omega=w.omega, phi=w.phi,
-                                            cd_over_m=dm.cd_over_m, has_left=pos > 0,
-                                            has_right=pos < n - 1)),
+            Instance(ctrl, CONTROLLER, dict(
+                model=dm.model_id, A=c.A, C=c.C, M=c.M, H=w.H, alpha=w.alpha, k=w.k,
+                omega=w.omega, phi=w.phi, cd_over_m=dm.cd_over_m, has_left=pos > 0,
+                has_right=pos < n - 1, estimate=plan.estimate, surface=plan.surface,
+                tolerance=mission.simulation.tolerance, dwell_time=plan.dwell_time,
+                z1=plan.z1 or 0.0, z2=plan.z2 or 0.0, noise=plan.noise,
+                seed=plan.seed * 100003 + i, **scales)),
         ]
         wire = lambda s, d: connections.append(Connection(s, d))  # noqa: E731
         wire((vehicle, "x"), (ocean, "x"))
@@ -89,6 +97,9 @@ def build(mission: Mission) -> System:
                 neighbour = names(order[npos])[1]
                 for var in ("x", "v", "a"):
                     wire((neighbour, var), (ctrl, f"{var}_{side}"))
+                heard = autonomy.FROM_LEFT if side == "left" else autonomy.FROM_RIGHT
+                for var in heard:
+                    wire((names(order[npos])[2], var), (ctrl, f"{var}_{side}"))
         wire((ctrl, "u"), (vehicle, "u"))
 
     line = [names(i) for i in order]
@@ -103,15 +114,18 @@ def build(mission: Mission) -> System:
         Phase("set", tuple((v, ("fx", "fz")) for _, v, _ in line)),
         Phase("get", tuple((v, ("v", "a")) for _, v, _ in line)),
         Phase("set", tuple((c, ctrl_inputs(c)) for _, _, c in line)),
-        Phase("get", tuple((c, ("u", "w", "e")) for _, _, c in line)),
+        Phase("get", tuple((c, ("u", "w", "e", *autonomy.BROADCAST)) for _, _, c in line)),
         Phase("set", tuple((v, ("u",)) for _, v, _ in line)),
         Phase("step", tuple((v, ()) for _, v, _ in line)),
         Phase("get", tuple((v, ("x", "z")) for _, v, _ in line)),
         Phase("step", tuple((name, ()) for o, _, c in line for name in (o, c))),
     ]
-    prologue = [Phase("get", tuple((v, ("x", "z")) for _, v, _ in line))]
+    # after initialisation, read every output another block reads before its producer's first get
+    prologue = [Phase("get", tuple((v, ("x", "z")) for _, v, _ in line)),
+                Phase("get", tuple((c, ("u", "w", "e", *autonomy.BROADCAST)) for _, _, c in line))]
     records = {}
-    for signal, role in (("x", 1), ("z", 1), ("v", 1), ("u", 2), ("w", 2), ("e", 2)):
+    for signal, role in (("x", 1), ("z", 1), ("v", 1), ("u", 2), ("w", 2), ("e", 2),
+                         ("phase", 2), *((p, 2) for p in ESTIMATES)):
         records[signal] = [(names(i)[role], signal) for i in range(len(mission.drifters))]
     return System(instances, connections, prologue, schedule, record_after=5, records=records)
 

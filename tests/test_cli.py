@@ -9,7 +9,7 @@ import pytest
 from orchestrator.observers.writers import read_csv
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-FIG2 = ROOT / "examples" / "fig2.toml"
+FIG2 = ROOT / "examples" / "fig2_rendezvous.toml"
 
 
 def drifters(*args, cwd=None):
@@ -60,6 +60,12 @@ BAD = [
     (["--set", "drifter.model=\"drag\""], "drifter.cd_over_m"),
     (["--set", "drifter.model=\"submarine\""], "drifter.model"),
     (["--set", "nonsense"], "nonsense"),
+    (["--set", "mission.noise=-0.1"], "mission.noise"),
+    (["--set", "mission.dwell_time=0"], "mission.dwell_time"),
+    (["--set", "mission.z1=-120.0"], "mission.z1"),
+    (["--set", "mission.z1=5.0"], "mission.z1"),
+    (["--set", "mission.z1=-30.0", "--set", "mission.z2=-30.0"], "mission.z2"),
+    (["--set", "mission.estimate=2"], "mission.estimate"),
 ]
 
 

@@ -10,7 +10,7 @@ from fmu_surgery import altered, remove_variable
 from orchestrator import contract
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-FIG2 = ROOT / "examples" / "fig2.toml"
+FIG2 = ROOT / "examples" / "fig2_rendezvous.toml"
 
 
 def test_our_fmus_fit_their_roles(fmus):

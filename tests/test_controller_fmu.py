@@ -9,7 +9,8 @@ from fmu_harness import Harness
 
 H, ALPHA, K, OMEGA, PHI = 100.0, 10.0, 2 * math.pi / 50, 2 * math.pi / 50, 0.4
 GAINS = dict(A=0.3, C=0.2, M=10.0)
-PARAMS = dict(model=0, H=H, alpha=ALPHA, k=K, omega=OMEGA, phi=PHI, **GAINS)
+PARAMS = dict(model=0, H=H, alpha=ALPHA, k=K, omega=OMEGA, phi=PHI, estimate=False, surface=False,
+              **GAINS)  # the rendezvous phase with the wave given
 
 
 def law(t, x, z, v, fz, xl, vl, xr, vr, has_left=True, has_right=True):

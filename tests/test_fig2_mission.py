@@ -7,7 +7,7 @@ import pytest
 
 from orchestrator import cosim, mission, reference
 
-FIG2 = pathlib.Path(__file__).resolve().parents[1] / "examples" / "fig2.toml"
+FIG2 = pathlib.Path(__file__).resolve().parents[1] / "examples" / "fig2_rendezvous.toml"
 
 
 @pytest.fixture(scope="module")

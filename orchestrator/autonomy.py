@@ -1,0 +1,211 @@
+"""One drifter's mission logic: estimate -> consensus -> rendezvous -> surface -> done.
+
+Pure Python (stdlib, numpy via its siblings): bundled into the controller FMU and used, one object
+per drifter, by the monolithic reference, so both run the same decisions.  Per communication step
+the owner calls ``command(...)`` (the vertical command at t, a pure function of the state) as often
+as it likes, then ``advance(...)`` once with the signals sampled at t.
+
+Everything a drifter learns about the others comes from its two line-graph neighbours' broadcasts
+(``Broadcast``), one step old:
+
+- consensus: Laplacian averaging of the neighbours' estimates (estimation.consensus_step);
+- "everybody has an estimate" / "everybody is ready": two chains along the line, L_i = own_i and
+  L_(i-1) (from the left), R_i = own_i and R_(i+1) (from the right); all_i = L_i and R_i;
+- fleet size: hop counts from each end (n_left_i = n_left_(i-1) + 1), so each drifter knows N;
+- a common surfacing time: each drifter that sees "all ready" proposes t + (N + 1) h, and the
+  minimum floods along the line; it reaches everyone within N - 1 steps, before it is due, so all
+  rise together.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from . import estimation, physics
+
+ESTIMATE, CONSENSUS, RENDEZVOUS, SURFACE, DONE, FAILED = 0, 1, 2, 3, 4, -1
+PHASES = {ESTIMATE: "estimate", CONSENSUS: "consensus", RENDEZVOUS: "rendezvous",
+          SURFACE: "surface", DONE: "done", FAILED: "failed"}
+NEVER = 1e300  # "no surfacing time yet"
+BROADCAST = ("alpha_hat", "k_hat", "omega_hat", "phi_hat", "has_estimate", "estimated_L",
+             "estimated_R", "ready_L", "ready_R", "count_L", "count_R", "t_surface", "phase")
+# what a controller reads of each neighbour's broadcast
+FROM_LEFT = ("alpha_hat", "k_hat", "omega_hat", "phi_hat", "has_estimate", "estimated_L",
+             "ready_L", "count_L", "t_surface")
+FROM_RIGHT = ("alpha_hat", "k_hat", "omega_hat", "phi_hat", "has_estimate", "estimated_R",
+              "ready_R", "count_R", "t_surface")
+
+
+@dataclass
+class Broadcast:
+    """What a drifter's controller tells its neighbours (FMU outputs, one per field)."""
+    alpha_hat: float = 0.0
+    k_hat: float = 0.0
+    omega_hat: float = 0.0
+    phi_hat: float = 0.0
+    has_estimate: float = 0.0
+    estimated_L: float = 0.0
+    estimated_R: float = 0.0
+    ready_L: float = 0.0
+    ready_R: float = 0.0
+    count_L: float = 0.0
+    count_R: float = 0.0
+    t_surface: float = NEVER
+    phase: float = ESTIMATE
+
+
+@dataclass
+class Settings:
+    model: int
+    H: float
+    cd_over_m: float
+    A: float
+    C: float
+    M: float
+    has_left: bool
+    has_right: bool
+    tolerance: float = 0.05  #: local disagreement [m] that counts as met
+    dwell_time: float = 60.0  #: how long it must stay met before the drifter is ready [s]
+    estimate: bool = True  #: False: the wave is given (``wave``), start in rendezvous
+    surface: bool = True  #: False: rendezvous until the end
+    wave: tuple = (0.0, 0.0, 0.0, 0.0)  #: (alpha, k, omega, phi), used when estimate is False
+    keep_gain: float = 0.5  #: depth keeping: dz/dt = -keep_gain (z - z_target) [1/s]
+    consensus_gain: float = 1.0 / 3.0
+    consensus_reduction: float = 1e-9  #: disagreement shrink factor the consensus phase waits for
+    z1: float | None = None  #: estimation depths [m] (None: the estimator chooses)
+    z2: float | None = None
+
+
+def chain(own: bool, from_left: float, from_right: float, has_left: bool, has_right: bool):
+    """(L, R): own and everything to the left / right true (missing neighbours count as true)."""
+    left = own and (not has_left or from_left > 0.5)
+    right = own and (not has_right or from_right > 0.5)
+    return left, right
+
+
+class DrifterLogic:
+    """The mission of one drifter; ``broadcast`` is what its neighbours see."""
+
+    def __init__(self, s: Settings):
+        self.s = s
+        self.broadcast = Broadcast()
+        self.phase_end: dict[int, float] = {}
+        self.failure = ""
+        self.params = None  # (alpha, k, omega, phi) the laws use
+        self.estimator = None
+        self.consensus_left = None  # steps still to average once everybody has an estimate
+        self.met_since = None
+        self.z_hold = None
+        if s.estimate:
+            self.phase = ESTIMATE
+            self.estimator = estimation.WaveEstimator(s.H, s.model, s.cd_over_m, s.z1, s.z2)
+        else:
+            self.phase = RENDEZVOUS
+            self.params = tuple(s.wave)
+            self._publish_estimate()
+        self.broadcast.phase = self.phase
+
+    # -- the vertical command at time t (pure) -------------------------------------------------
+    def command(self, t, x, z, v, a, fz, xl, vl, al, xr, vr, ar):
+        """(u, w, e) at t: u is the vertical speed through the water."""
+        s = self.s
+        phase = self.phase
+        if phase == RENDEZVOUS:
+            alpha, k, omega, phi = self.params
+            return physics.controller_outputs(s.model, s.A, s.C, s.M, s.H, alpha, k, omega, phi,
+                                              s.cd_over_m, t, x, z, v, a, fz, xl, vl, al, xr, vr,
+                                              ar, float(s.has_left), float(s.has_right))
+        if phase == SURFACE:
+            return -fz + s.M, 0.0, 0.0
+        if phase == DONE:
+            return -fz, 0.0, 0.0
+        target = self.estimator.target_depth() if phase == ESTIMATE else self.z_hold
+        if target is None:
+            target = z
+        return estimation.depth_keeping_command(z, target, fz, s.keep_gain, s.M), 0.0, 0.0
+
+    # -- the decisions at the end of a step ----------------------------------------------------
+    def advance(self, t, h, x, z, v, a, fz, xl, xr, left: Broadcast, right: Broadcast) -> None:
+        """Take the step's samples (all at t) and the neighbours' broadcasts; decide for t + h."""
+        s, b = self.s, self.broadcast
+        b.count_L = left.count_L + 1.0 if s.has_left else 0.0
+        b.count_R = right.count_R + 1.0 if s.has_right else 0.0
+        n = int(round(b.count_L + b.count_R)) + 1
+        b.estimated_L, b.estimated_R = chain(self.phase >= CONSENSUS, left.estimated_L,
+                                             right.estimated_R, s.has_left, s.has_right)
+        if self.phase == ESTIMATE:
+            self._estimate(t, x, z, v, a, fz)
+        elif self.phase == CONSENSUS:
+            self._consensus(t, n, left, right)
+        elif self.phase == RENDEZVOUS:
+            self._rendezvous(t, h, n, x, xl, xr, left, right)
+        elif self.phase == SURFACE and z >= 0.0:
+            self._enter(DONE, t)
+        b.phase = self.phase
+
+    def _enter(self, phase: int, t: float) -> None:
+        self.phase_end[self.phase] = t
+        self.phase = phase
+
+    def _publish_estimate(self) -> None:
+        b = self.broadcast
+        b.alpha_hat, b.k_hat, b.omega_hat, b.phi_hat = self.params
+        b.has_estimate = 1.0
+
+    def _estimate(self, t, x, z, v, a, fz) -> None:
+        est = self.estimator
+        est.observe(t, x, z, v, a, fz)
+        if est.status == estimation.CONVERGED:
+            e = est.estimate
+            self.params = (e["alpha"], e["k"], e["omega"], e["phi"])
+            self.z_hold = est.target_depth()
+            self._publish_estimate()
+            self._enter(CONSENSUS, t)
+        elif est.status == estimation.FAILED:
+            self.failure = est.failure
+            self._enter(FAILED, t)
+
+    def _consensus(self, t, n, left: Broadcast, right: Broadcast) -> None:
+        s, b = self.s, self.broadcast
+        use_l = 1.0 if s.has_left and left.has_estimate > 0.5 else 0.0
+        use_r = 1.0 if s.has_right and right.has_estimate > 0.5 else 0.0
+        nbr = lambda q: (q.alpha_hat, q.k_hat, q.omega_hat, q.phi_hat)  # noqa: E731
+        new = estimation.consensus_step(self.params, nbr(left), nbr(right), use_l, use_r,
+                                        s.consensus_gain)
+        self.params = tuple(float(p) for p in new)
+        self._publish_estimate()
+        if self.consensus_left is None and b.estimated_L and b.estimated_R:
+            self.consensus_left = estimation.consensus_iterations(n, s.consensus_gain,
+                                                                  s.consensus_reduction)
+        if self.consensus_left is not None:
+            self.consensus_left -= 1
+            if self.consensus_left <= 0:
+                self._enter(RENDEZVOUS, t)
+
+    def _rendezvous(self, t, h, n, x, xl, xr, left: Broadcast, right: Broadcast) -> None:
+        s, b = self.s, self.broadcast
+        if not s.surface:
+            return
+        gap = max(abs(x - xl) if s.has_left else 0.0, abs(x - xr) if s.has_right else 0.0)
+        if gap < s.tolerance:
+            self.met_since = t if self.met_since is None else self.met_since
+        else:
+            self.met_since = None
+        ready = self.met_since is not None and t - self.met_since >= s.dwell_time
+        b.ready_L, b.ready_R = chain(ready, left.ready_L, right.ready_R, s.has_left, s.has_right)
+        proposal = t + (n + 1) * h if (b.ready_L and b.ready_R) else NEVER
+        b.t_surface = min(proposal, b.t_surface,
+                          left.t_surface if s.has_left else NEVER,
+                          right.t_surface if s.has_right else NEVER)
+        if t + h >= b.t_surface - 1e-9 * max(1.0, abs(t)):
+            self._enter(SURFACE, t + h)
+
+
+def settings_for(mission, position: int, n: int) -> Settings:
+    """The Settings of the drifter at ``position`` along the line (0 = smallest initial x)."""
+    w, c, d, m, sim = mission.wave, mission.controller, mission.drifter, mission.plan, \
+        mission.simulation
+    return Settings(model=d.model_id, H=w.H, cd_over_m=d.cd_over_m, A=c.A, C=c.C, M=c.M,
+                    has_left=position > 0, has_right=position < n - 1,
+                    tolerance=sim.tolerance, dwell_time=m.dwell_time, estimate=m.estimate,
+                    surface=m.surface, wave=(w.alpha, w.k, w.omega, w.phi),
+                    z1=m.z1, z2=m.z2)
