@@ -95,6 +95,23 @@ def cmd_build(args) -> int:
     return 0
 
 
+def cmd_export(args) -> int:
+    from . import ssp
+
+    mission = _load(args)
+    fmus = fmu_build.ensure_built(Path(args.fmu_dir) if args.fmu_dir else fmu_build.DEFAULT_DIR)
+    archive = ssp.export(mission, Path(args.dir), fmus)
+    errors = ssp.validate(ssp.read_ssd(archive))
+    if errors:  # our bug, not the user's input
+        return _fail(f"{archive}: SystemStructure.ssd does not validate: {errors[0]}",
+                     EXIT_RUN_FAILED)
+    sim = mission.simulation
+    print(f"{mission.name}: {archive} (SSP 1.0, {len(mission.drifters)} drifters, "
+          f"{3 * len(mission.drifters)} components; run it at step {sim.step:g} s to "
+          f"{sim.n_steps * sim.step:g} s, parameter set '{ssp.PARAMETER_SET}'; docs/ssp.md)")
+    return 0
+
+
 def cmd_gains(args) -> int:
     report = _gain_report(_load(args))
     if args.json:
@@ -130,6 +147,12 @@ def parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("build", help="build the FMUs")
     sp.add_argument("--dest", default=str(fmu_build.DEFAULT_DIR), help="output directory")
     sp.set_defaults(func=cmd_build)
+
+    sp = sub.add_parser("export", help="write the mission as an SSP 1.0 archive plus its FMUs")
+    mission_args(sp)
+    sp.add_argument("dir", help="output directory (gets <name>.ssp and the three FMUs)")
+    sp.add_argument("--fmu-dir", help="directory of the FMUs (default: build/fmus, built if needed)")
+    sp.set_defaults(func=cmd_export)
 
     sp = sub.add_parser("gains", help="check the gains against Theorem 5.4 / 6.4")
     mission_args(sp)

@@ -1,0 +1,187 @@
+"""Export a mission as an SSP 1.0 archive that other co-simulation tools can run.
+
+``export(mission, directory)`` writes the three FMUs and ``<mission.name>.ssp``: a zip holding
+``SystemStructure.ssd`` at its root and the FMUs under ``resources/``.  The SSD has one
+``ssd:Component`` per instance of ``orchestrator.system.build(mission)`` (ocean0, vehicle0,
+ctrl0, ...), its connectors (every variable of the FMU, with the FMI causality as the SSP kind),
+one ``ssd:Connection`` per connection of the system, and every parameter value of the mission as a
+component-level ``ssd:ParameterBinding`` with an inline ``ssv:ParameterSet``.  The system's
+``ssd:DefaultExperiment`` holds startTime 0 and the mission's stopTime; SSP 1.0 has no element for
+the communication step, so it is an annotation of the DefaultExperiment (and an XML comment).
+
+Knows SSP and the system graph; runs nothing.  What each external tool needs to run the archive is
+in ``orchestrator/ssp_tools.py`` and ``docs/ssp.md``.
+"""
+from __future__ import annotations
+
+import re
+import shutil
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from . import build as fmu_build
+from . import system as system_mod
+from .mission import Mission, MissionError
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+}
+DRIFTERS_NS = "urn:drifters-cosim:ssp"  # our annotation's content (not a standard namespace)
+STEP_ANNOTATION = "drifters-cosim.FixedStepMaster"
+PARAMETER_SET = "mission"  # the name of every component's inline ssv:ParameterSet
+SSD_NAME = "SystemStructure.ssd"
+KINDS = {"input": "input", "output": "output", "parameter": "parameter",
+         "calculatedParameter": "calculatedParameter"}
+for _prefix, _uri in {**NS, "drifters": DRIFTERS_NS}.items():
+    ET.register_namespace(_prefix, _uri)
+
+
+def _q(prefix: str, tag: str) -> str:
+    return f"{{{NS[prefix]}}}{tag}"
+
+
+def _fmu_interfaces(fmus: dict[str, Path]) -> dict[str, object]:
+    from fmpy import read_model_description
+
+    return {role: read_model_description(str(path), validate=False) for role, path in fmus.items()}
+
+
+def _value_text(kind: str, value) -> str:
+    if kind == "Boolean":
+        return "true" if value else "false"
+    if kind == "Integer":
+        return str(int(value))
+    return repr(float(value))
+
+
+def _component(parent, inst, md, source: str) -> None:
+    comp = ET.SubElement(parent, _q("ssd", "Component"), name=inst.name,
+                         type="application/x-fmu-sharedlibrary", source=source,
+                         description=f"{inst.role} ({md.modelName})")
+    connectors = ET.SubElement(comp, _q("ssd", "Connectors"))
+    variables = {}
+    for var in md.modelVariables:
+        variables[var.name] = var
+        if var.causality not in KINDS:
+            continue
+        conn = ET.SubElement(connectors, _q("ssd", "Connector"), name=var.name,
+                             kind=KINDS[var.causality])
+        if var.description:
+            conn.set("description", var.description)
+        typed = ET.SubElement(conn, _q("ssc", var.type))
+        if var.type == "Real" and var.unit:
+            typed.set("unit", var.unit)
+    bindings = ET.SubElement(comp, _q("ssd", "ParameterBindings"))
+    binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
+    values = ET.SubElement(binding, _q("ssd", "ParameterValues"))
+    pset = ET.SubElement(values, _q("ssv", "ParameterSet"), version="1.0", name=PARAMETER_SET)
+    params = ET.SubElement(pset, _q("ssv", "Parameters"))
+    for name, value in inst.parameters.items():
+        var = variables[name]  # a KeyError here is a system/FMU mismatch: fail loudly
+        param = ET.SubElement(params, _q("ssv", "Parameter"), name=name)
+        typed = ET.SubElement(param, _q("ssv", var.type), value=_value_text(var.type, value))
+        if var.type == "Real" and var.unit:
+            typed.set("unit", var.unit)
+
+
+def _units(parent, interfaces) -> None:
+    seen = {}
+    for md in interfaces.values():
+        for unit in md.unitDefinitions:
+            seen.setdefault(unit.name, unit)
+    if not seen:
+        return
+    units = ET.SubElement(parent, _q("ssd", "Units"))
+    for name, unit in seen.items():
+        u = ET.SubElement(units, _q("ssc", "Unit"), name=name)
+        base = {}
+        if unit.baseUnit is not None:
+            b = unit.baseUnit
+            base = {k: str(getattr(b, k)) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+                    if getattr(b, k)}
+            if b.factor != 1.0:
+                base["factor"] = repr(b.factor)
+            if b.offset != 0.0:
+                base["offset"] = repr(b.offset)
+        ET.SubElement(u, _q("ssc", "BaseUnit"), base)
+
+
+def ssd_tree(mission: Mission, fmus: dict[str, Path]) -> ET.ElementTree:
+    """The SystemStructure.ssd of the mission, for FMUs at resources/<role>.fmu."""
+    system = system_mod.build(mission)
+    interfaces = _fmu_interfaces(fmus)
+    sim = mission.simulation
+    stop = sim.n_steps * sim.step
+    root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0", name=mission.name,
+                      generationTool="drifters-cosim orchestrator.ssp",
+                      description=f"drifters mission {mission.name}: {len(mission.drifters)} "
+                                  f"drifters, step {sim.step:g} s, stop {stop:g} s")
+    top = ET.SubElement(root, _q("ssd", "System"), name=mission.name,
+                        description="ocean_i -> vehicle_i -> ctrl_i, neighbours along the "
+                                    "initial-x line (orchestrator/system.py)")
+    elements = ET.SubElement(top, _q("ssd", "Elements"))
+    for inst in system.instances:
+        _component(elements, inst, interfaces[inst.role], f"resources/{inst.role}.fmu")
+    connections = ET.SubElement(top, _q("ssd", "Connections"))
+    for c in system.connections:
+        ET.SubElement(connections, _q("ssd", "Connection"), startElement=c.src[0],
+                      startConnector=c.src[1], endElement=c.dst[0], endConnector=c.dst[1])
+    _units(root, interfaces)
+    experiment = ET.SubElement(root, _q("ssd", "DefaultExperiment"), startTime="0.0",
+                               stopTime=repr(float(stop)))
+    experiment.append(ET.Comment(f" communication step size {sim.step!r} s (fixed step); "
+                                 f"record interval {sim.record_interval!r} s "))
+    annotations = ET.SubElement(experiment, _q("ssd", "Annotations"))
+    annotation = ET.SubElement(annotations, _q("ssc", "Annotation"), type=STEP_ANNOTATION)
+    ET.SubElement(annotation, f"{{{DRIFTERS_NS}}}FixedStepMaster", stepSize=repr(sim.step),
+                  recordInterval=repr(sim.record_interval))
+    tree = ET.ElementTree(root)
+    ET.indent(tree, space="  ")
+    return tree
+
+
+def export(mission: Mission, directory: str | Path, fmus: dict[str, Path] | None = None) -> Path:
+    """Write the FMUs and ``<mission.name>.ssp`` into ``directory``; returns the archive's path.
+
+    ``fmus`` (role -> path) defaults to ours in build/fmus, built if missing or stale.
+    """
+    if not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]*", mission.name):
+        raise MissionError(f"name: {mission.name!r} cannot name the archive (letters, digits, "
+                           f"'_', '.', '-' only)")
+    fmus = fmus or fmu_build.ensure_built()
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    copies = {}
+    for role in system_mod.ROLES:
+        copies[role] = directory / f"{role}.fmu"
+        if Path(fmus[role]).resolve() != copies[role].resolve():
+            shutil.copyfile(fmus[role], copies[role])
+    tree = ssd_tree(mission, copies)
+    archive = directory / f"{mission.name}.ssp"
+    tmp = archive.with_suffix(".ssp.tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr(SSD_NAME, ET.tostring(tree.getroot(), encoding="UTF-8", xml_declaration=True))
+        for role, path in copies.items():
+            zf.write(path, f"resources/{role}.fmu")
+    tmp.replace(archive)
+    return archive
+
+
+def read_ssd(archive: str | Path) -> bytes:
+    with zipfile.ZipFile(archive) as zf:
+        return zf.read(SSD_NAME)
+
+
+def validate(ssd: bytes) -> list[str]:
+    """Errors of the SSD against fmpy's copy of the SSP 1.0 XSD (lxml); empty when valid."""
+    import fmpy.ssp
+    from lxml import etree
+
+    xsd = Path(fmpy.ssp.__file__).with_name("schema") / "SystemStructureDescription.xsd"
+    schema = etree.XMLSchema(file=str(xsd))
+    if schema.validate(etree.fromstring(ssd)):
+        return []
+    return [f"line {e.line}: {e.message}" for e in schema.error_log]

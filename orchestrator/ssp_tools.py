@@ -1,0 +1,170 @@
+"""Run an exported SSP on other co-simulation engines: fmpy.ssp and ecospy (the ecos engine).
+
+Not our master: each function hands the archive to the other tool and only adds what that tool
+needs to run it (docs/ssp.md says why each thing is needed).  Both return ``ToolRun`` with the
+final time and the final x, z of every vehicle (vehicle0, vehicle1, ... in mission order).
+
+- ``run_fmpy``: ``fmpy.ssp.simulation.simulate_ssp``.  fmpy 0.3.32 reads the SSD but ignores its
+  ParameterBindings; it takes one ``parameter_set`` argument with hierarchical names
+  (``vehicle0.x0``) and sets Booleans as ``value != 0.0``, which is true for any string.  So we read
+  the bindings back from the archive and pass them typed (float, int, bool).
+- ``run_ecos``: ``ecospy.EcosSimulation(step_size, ssp_path=...)``.  ecos reads the component-level
+  ParameterBindings as a parameter set named after the ``ssv:ParameterSet`` ("mission") and
+  applies it only when asked: ``sim.init(parameter_set="mission")``.  The ecospy wheel's
+  ``libecosc.so`` needs ``libtbb.so.12`` (the ``tbb`` wheel puts it in ``<venv>/lib``), which is
+  not on the loader's path: ``load_ecospy()`` dlopens it RTLD_GLOBAL before importing ecospy.
+"""
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import glob
+import os
+import sys
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import numpy as np
+
+SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+
+
+@dataclass
+class ToolRun:
+    tool: str
+    step: float
+    t: float  # final time reached
+    x: np.ndarray  # final x of vehicle0, vehicle1, ...
+    z: np.ndarray
+
+    @property
+    def meeting_x(self) -> float:
+        return float(self.x.mean())
+
+
+class ToolUnavailable(RuntimeError):
+    """The tool cannot be loaded in this environment (not a failure of the system)."""
+
+
+def _vehicles(names) -> list[str]:
+    names = [n for n in names if n.startswith("vehicle")]
+    return sorted(names, key=lambda n: int(n[len("vehicle"):]))
+
+
+def typed_parameters(ssp_path: str | Path):
+    """The archive's component-level ParameterBindings as one fmpy ParameterSet, typed.
+
+    Names are hierarchical (``ctrl0.has_left``), as ``simulate_ssp`` expects; values are float,
+    int or bool, since fmpy's ``set_value`` would turn the string "false" into True.
+    """
+    from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd
+
+    ssd = read_ssd(str(ssp_path))
+    cast = {"Real": float, "Integer": int,
+            "Boolean": lambda s: s.strip().lower() in ("true", "1")}
+    out = ParameterSet(name="mission")
+    for comp in ssd.system.elements:
+        for binding in comp.parameterBindings:
+            for pset in binding.parameterValues:
+                for p in pset.parameters:
+                    out.parameters.append(Parameter(name=f"{comp.name}.{p.name}", type=p.type,
+                                                    value=cast[p.type](p.value)))
+    names = [c.name for c in ssd.system.elements]
+    clashes = [(a, b) for a in names for b in names if a != b and b.startswith(a)]
+    if clashes:
+        # fmpy 0.3.32 set_parameters matches parameters by name.startswith(component name)
+        raise ValueError(f"fmpy.ssp would give {clashes[0][1]}'s parameters to {clashes[0][0]} "
+                         f"(it matches by prefix): at most 10 drifters with fmpy.ssp")
+    return ssd, out
+
+
+def run_fmpy(ssp_path: str | Path, step: float, stop_time: float) -> ToolRun:
+    """Simulate the archive with fmpy.ssp.simulation.simulate_ssp (Jacobi, outputs after doStep)."""
+    from fmpy.ssp.simulation import simulate_ssp
+
+    ssd, params = typed_parameters(ssp_path)
+    path_before = list(sys.path)
+    try:
+        # step_size * n == stop_time up to rounding: stop half a step early so that fmpy's
+        # `while time < stop_time: time += step_size` makes exactly n steps
+        n = int(round(stop_time / step))
+        rows = simulate_ssp(str(ssp_path), start_time=0.0, stop_time=(n - 0.5) * step,
+                            step_size=step, parameter_set=params)
+    finally:
+        sys.path[:] = path_before  # pythonfmu prepends each instance's resources folder
+    last = rows[-1]
+    vehicles = _vehicles(c.name for c in ssd.system.elements)
+    # a row holds the step's start time and the connector values after its doStep
+    return ToolRun("fmpy.ssp", step, float(last["time"]) + step,
+                   np.array([last[f"{v}.x"] for v in vehicles]),
+                   np.array([last[f"{v}.z"] for v in vehicles]))
+
+
+def tbb_library() -> Path | None:
+    """libtbb.so.12 as installed by the tbb wheel (in <prefix>/lib), or None."""
+    for base in {sys.prefix, sys.base_prefix, *sys.path}:
+        for pattern in ("lib/libtbb.so.12", "libtbb.so.12", "../../libtbb.so.12"):
+            hits = glob.glob(os.path.join(base, pattern))
+            if hits:
+                return Path(hits[0]).resolve()
+    return None
+
+
+def load_ecospy():
+    """Import ecospy, loading libtbb.so.12 first; raises ToolUnavailable with the reason."""
+    if "ecospy" not in sys.modules:
+        tbb = tbb_library()
+        if tbb is not None:
+            ctypes.CDLL(str(tbb), mode=ctypes.RTLD_GLOBAL)
+        try:
+            import ecospy  # noqa: F401
+        except ImportError as exc:
+            raise ToolUnavailable(f"ecospy: {exc}" + ("" if tbb else " (no libtbb.so.12 found: "
+                                                      "pip install tbb)")) from None
+        except OSError as exc:
+            raise ToolUnavailable(f"ecospy: {exc}") from None
+    return sys.modules["ecospy"]
+
+
+@contextlib.contextmanager
+def unpacked(ssp_path: str | Path):
+    """The archive unzipped into a temporary folder (removed afterwards), for ecos."""
+    with tempfile.TemporaryDirectory(prefix="drifters_ssp_") as folder:
+        with zipfile.ZipFile(ssp_path) as zf:
+            zf.extractall(folder)
+        yield folder
+
+
+def run_ecos(ssp_path: str | Path, step: float, stop_time: float,
+             parameter_set: str = "mission", log_level: str = "warn") -> ToolRun:
+    """Simulate the archive with ecos (ecospy): SSP loaded by ecos itself, fixed step.
+
+    ecos 0.7.2 leaves the folder it unzips an .ssp into (/tmp/ecos_ssp_*) behind, so we unzip the
+    archive ourselves and hand ecos the folder, which it accepts as well.
+    """
+    ecospy = load_ecospy()
+    ecospy.EcosLib.set_log_level(log_level)
+    path_before = list(sys.path)
+    with unpacked(ssp_path) as folder:
+        root = ET.parse(Path(folder) / "SystemStructure.ssd").getroot()
+        vehicles = _vehicles(c.get("name") for c in root.iter(f"{{{SSD_NS}}}Component"))
+        sim = ecospy.EcosSimulation(step_size=step, ssp_path=folder)
+        try:
+            return _run_ecos(ecospy, sim, vehicles, step, stop_time, parameter_set)
+        finally:
+            sim.free()
+            sys.path[:] = path_before
+
+
+def _run_ecos(ecospy, sim, vehicles, step, stop_time, parameter_set) -> ToolRun:
+    if not sim.init(parameter_set=parameter_set):
+        raise RuntimeError(f"ecos init failed: {ecospy.EcosLib.get_last_error()}")
+    sim.step(int(round(stop_time / step)))  # a whole number of steps, no time drift
+    run = ToolRun("ecos", step, sim.get_time(),
+                  np.array([sim.get_real(f"{v}::x") for v in vehicles]),
+                  np.array([sim.get_real(f"{v}::z") for v in vehicles]))
+    sim.terminate()
+    return run
