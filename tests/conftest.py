@@ -1,4 +1,4 @@
-"""Shared fixtures: the project's FMUs, built once per test session into a temporary folder."""
+"""Shared fixtures: the project's FMUs and the foreign test FMUs, built once per test session."""
 from __future__ import annotations
 
 import pathlib
@@ -8,6 +8,7 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT))
 
 
 @pytest.fixture(scope="session")
@@ -18,3 +19,24 @@ def fmus(tmp_path_factory) -> dict:
     directory = tmp_path_factory.mktemp("fmus")
     build.build(directory)
     return {block: build.fmu_path(block, directory) for block in build.BLOCKS}
+
+
+@pytest.fixture(scope="session")
+def wave_field_fmu(fmus):
+    """The project's own pythonfmu wave_field.fmu."""
+    return fmus["wave_field"]
+
+
+# --- foreign test FMUs (tests/foreign, docs/foreign_fmus.md) -------------------------------------
+
+@pytest.fixture(scope="session")
+def foreign_fmus(tmp_path_factory) -> dict:
+    """Every foreign test FMU, built once per session into a temporary folder.
+
+    Keys: wave_probe, wave_probe_renamed, fault_discard, fault_error, fault_fatal, fault_nan,
+    fault_inf, fault_stall, fault_getreal_error (C, gcc; fault_time starts at 1.0 s) and
+    raising_probe (pythonfmu; do_step raises from fault_time = 1.0 s on).  Values: Path of the .fmu.
+    """
+    from tests.foreign import build_fmu
+
+    return build_fmu.build_all(tmp_path_factory.mktemp("foreign_fmus"))
