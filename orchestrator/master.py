@@ -192,6 +192,10 @@ class Master:
         absent = self._live_slots  # one extra slot holding NaN for records of absent outputs
         fetched = {(inst, v) for kind, calls in phases if kind == "get" for inst, vs, _ in calls
                    for v in vs}
+        # outputs in the order the step reads them: the first bad one is where a fault started
+        order = [slots[(inst, v)] for kind, calls in phases[len(self.system.prologue):]
+                 if kind == "get" for inst, vs, _ in calls for v in vs]
+        self._output_order = np.array(list(dict.fromkeys(order)), dtype=np.intp)
         for keys in self.system.records.values():
             for key in keys:
                 if present(*key) and key not in fetched:
@@ -279,9 +283,11 @@ class Master:
     def _check_finite(self, t: float) -> None:
         live = self.buffer[: self._live_slots]
         if not math.isfinite(float(live.sum())):
-            bad = np.nonzero(~np.isfinite(live))[0][0]
-            (inst, var), = [k for k, i in self._slots.items() if i == bad]
-            raise Fault(f"{inst}: {var} = {self.buffer[bad]} at t={t:g} s", inst, t)
+            bad = ~np.isfinite(live)
+            produced = self._output_order[bad[self._output_order]]  # in call order, not copies
+            at = produced[0] if produced.size else np.nonzero(bad)[0][0]
+            (inst, var), = [k for k, i in self._slots.items() if i == at]
+            raise Fault(f"{inst}: output {var} = {self.buffer[at]} at t={t:g} s", inst, t)
 
     def _check_clocks(self, t: float) -> None:
         """Every slave that reports its time must have reached the master's."""
@@ -307,8 +313,8 @@ class Master:
             t = n * step
             self.t = t
             run_before(before, t, step)
+            check(t)  # every step: the first bad slot (allocation follows call order) is the source
             if n % record_every == 0 or n == n_steps:
-                check(t)
                 if n:
                     self._check_clocks(t)
                 if on_record(t, {sig: buf[idx] for sig, idx in record.items()}):
