@@ -35,7 +35,7 @@ def _gain_report(mission) -> dict:
             "A_max": a_max, "C_min": c_min, "satisfied": bool(c.A <= a_max and c.C >= c_min)}
 
 
-def _write_outputs(results, out: Path, extra: dict | None = None) -> dict:
+def _write_outputs(results, out: Path, extra: dict | None = None, animate: bool = False) -> dict:
     from .observers import plots, writers
 
     out.mkdir(parents=True, exist_ok=True)
@@ -46,6 +46,10 @@ def _write_outputs(results, out: Path, extra: dict | None = None) -> dict:
     writers.write_summary(summary, out / "summary.json")
     if results.rows:
         plots.all_plots(results, out)
+        if animate:
+            from .observers.animation import animate as write_gif
+
+            write_gif(results, out / "mission.gif")
     return summary
 
 
@@ -55,6 +59,18 @@ def _report(summary: dict, out: Path) -> None:
     print(f"{summary['mission']} ({summary['source']}): spread {summary['spread_m']:.3g} m, "
           f"rendezvous {'at t = %g s' % tr if tr is not None else 'not reached'}, "
           f"meeting point ({mp['x']:.3f}, {mp['z']:.3f}) m -> {out}")
+    ends = {k: v for k, v in summary.get("phase_end_s", {}).items() if v is not None}
+    if ends:
+        print("  phases ended at: " + ", ".join(f"{k} {v:g} s" for k, v in ends.items()))
+    estimates = [e for e in summary.get("estimates", []) if e]
+    if estimates and "estimate" in ends:
+        worst = max(max(e["alpha_rel_error"], e["k_rel_error"], e["omega_rel_error"])
+                    for e in estimates)
+        phi = max(e["phi_error_rad"] for e in estimates)
+        print(f"  estimates: worst relative error {worst:.2e}, phi error {phi:.2e} rad")
+    if summary.get("surfaced"):
+        print(f"  surfaced together at t = {summary['t_surfaced_s']:g} s, spread "
+              f"{summary['surface_spread_m']:.3g} m")
 
 
 def cmd_run(args) -> int:
@@ -70,7 +86,7 @@ def cmd_run(args) -> int:
     fmus = fmu_build.ensure_built(Path(args.fmu_dir)) if args.fmu_dir else None
     with progress_bar(mission.simulation.n_steps, mission.name) as update:
         results = cosim.simulate(mission, fmus, progress=update)
-    summary = _write_outputs(results, Path(args.out), {"gains": gains})
+    summary = _write_outputs(results, Path(args.out), {"gains": gains}, animate=args.animate)
     if results.error:
         return _fail(f"run stopped: {results.error}; {results.rows} records kept in {args.out}",
                      EXIT_RUN_FAILED)
@@ -85,7 +101,10 @@ def cmd_reference(args) -> int:
     mission = _load(args)
     with progress_bar(mission.simulation.n_steps, f"{mission.name} (reference)") as update:
         results = reference.simulate(mission, progress=update)
-    summary = _write_outputs(results, Path(args.out))
+    summary = _write_outputs(results, Path(args.out), animate=args.animate)
+    if results.error:
+        return _fail(f"run stopped: {results.error}; {results.rows} records kept in {args.out}",
+                     EXIT_RUN_FAILED)
     _report(summary, Path(args.out))
     return 0
 
@@ -138,11 +157,13 @@ def parser() -> argparse.ArgumentParser:
     mission_args(sp)
     sp.add_argument("--out", required=True, help="output directory")
     sp.add_argument("--fmu-dir", help="directory of the FMUs (default: build/fmus, built if needed)")
+    sp.add_argument("--animate", action="store_true", help="also write mission.gif")
     sp.set_defaults(func=cmd_run)
 
     sp = sub.add_parser("reference", help="integrate the mission monolithically (no FMI)")
     mission_args(sp)
     sp.add_argument("--out", required=True, help="output directory")
+    sp.add_argument("--animate", action="store_true", help="also write mission.gif")
     sp.set_defaults(func=cmd_reference)
 
     sp = sub.add_parser("build", help="build the FMUs")

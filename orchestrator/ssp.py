@@ -65,8 +65,8 @@ def _component(parent, inst, md, source: str) -> None:
     variables = {}
     for var in md.modelVariables:
         variables[var.name] = var
-        if var.causality not in KINDS:
-            continue
+        if var.causality not in KINDS or (var.type == "String" and var.causality == "output"):
+            continue  # String outputs (the controller's diagnostic `failure`): fmpy.ssp cannot read them
         conn = ET.SubElement(connectors, _q("ssd", "Connector"), name=var.name,
                              kind=KINDS[var.causality])
         if var.description:

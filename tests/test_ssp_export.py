@@ -18,7 +18,7 @@ import pytest
 from orchestrator import cosim, mission, ssp, ssp_tools, system
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-FIG2 = ROOT / "examples" / "fig2.toml"
+FIG2 = ROOT / "examples" / "fig2_rendezvous.toml"  # the foundation run: rendezvous, wave given
 SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
 SSC = "{http://ssp-standard.org/SSP1/SystemStructureCommon}"
 SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
@@ -68,7 +68,7 @@ def typed(kind, text):
 # -- the archive -------------------------------------------------------------------------------
 def test_archive_has_the_ssd_at_its_root_and_the_fmus_under_resources(exported, fmus):
     out, archive = exported
-    assert archive == out / "fig2.ssp"
+    assert archive == out / "fig2_rendezvous.ssp"
     with zipfile.ZipFile(archive) as zf:
         names = set(zf.namelist())
         assert names == {"SystemStructure.ssd", "resources/wave_field.fmu",
@@ -160,14 +160,14 @@ def test_cli_export_writes_the_archive_with_overrides(tmp_path, fmus):
     res = drifters("export", FIG2, tmp_path, "--fmu-dir", fmu_dir, "--set", "controller.A=0.25",
                    "--set", "simulation.stop_time=600")
     assert res.returncode == 0, res.stderr
-    assert str(tmp_path / "fig2.ssp") in res.stdout
-    root = read_tree(tmp_path / "fig2.ssp")
+    assert str(tmp_path / "fig2_rendezvous.ssp") in res.stdout
+    root = read_tree(tmp_path / "fig2_rendezvous.ssp")
     a = [p for c in root.iter(f"{SSD}Component") if c.get("name") == "ctrl2"
          for p in c.iter(f"{SSV}Parameter") if p.get("name") == "A"]
     assert float(a[0][0].get("value")) == 0.25
     assert float(next(root.iter(f"{SSD}DefaultExperiment")).get("stopTime")) == 600.0
     assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "controller.fmu", "drifter.fmu", "fig2.ssp", "wave_field.fmu"]
+        "controller.fmu", "drifter.fmu", "fig2_rendezvous.ssp", "wave_field.fmu"]
 
 
 @pytest.mark.parametrize("args, fragment", [
