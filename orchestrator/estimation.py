@@ -1,0 +1,795 @@
+"""Wave-parameter estimation by one depth-keeping drifter (Section IV, Lemma 4.2; ERRATA 2, 3, 6, 8).
+
+Convention (physics.py): z is height, surface 0, bottom -H, d = cos(pi z/H).  Derivations, signs
+and measured errors: docs/estimation.md.
+
+A drifter that holds a depth z moves with dx/dt = fx = A sin(theta), A = alpha pi/H cos(pi z/H),
+theta = k x - omega t + phi, so dtheta/dt = omega (r sin(theta) - 1) with the dimensionless
+r = k A / omega = k alpha pi cos(pi z/H) / (omega H) (ERRATA 3).  For |r| < 1 theta falls by 2 pi
+in T = 2 pi / (omega sqrt(1 - r^2)) and x gains dX = (omega T - 2 pi) / k; for |r| >= 1 the drifter
+is trapped at a fixed wave phase and never completes a period.
+
+One :class:`WaveEstimator` per drifter, fed one sample per communication step, holds two depths in
+turn, times one period at each from the zero crossings of the water velocity, solves the corrected
+Lemma 4.2 and refines it by a least-squares fit of (1) to every sample recorded at the held depths.
+It moves itself closer to mid-depth (smaller |r|) when no period completes, and ends in ``failed``
+with a reason when the wave cannot be measured.  Pure helpers: the depth-keeping law, the forward
+and inverse Lemma 4.2 formulas, the fit, the noise model and the consensus step.
+
+Standard library, numpy and the sibling module ``physics`` only: this file is bundled into the
+controller FMU next to physics.py.
+"""
+from __future__ import annotations
+
+import array
+import math
+from collections import deque
+
+import numpy as np
+
+from . import physics
+
+SETTLING = "settling"  #: moving to / settling at the current target depth
+DEPTH1 = "depth1"  #: recording at the first depth
+DEPTH2 = "depth2"  #: recording at the second depth
+CONVERGED = "converged"  #: ``estimate`` holds the wave parameters
+FAILED = "failed"  #: ``failure`` says why; ``estimate`` is None
+PARAMETERS = ("alpha", "k", "omega", "phi")
+TWO_PI = 2.0 * math.pi
+_EXACT = 1e-12  # residual fraction below which the samples are taken as noise free
+_CHUNK = 50  # samples between refreshes of the crossing detector's band and the stall statistics
+
+
+# --- small pure helpers -------------------------------------------------------------------------
+
+def depth_keeping_command(z, z_target, fz, gain, M):
+    """u = -fz + sat(-gain (z - z_target), M) [m/s]: cancel the wave's vertical velocity, then
+    close the depth error at rate ``gain`` [1/s] with the remaining rate bounded by M [m/s].
+
+    With dz/dt = fz + u the error obeys d(z - z_target)/dt = -gain (z - z_target) while unsaturated;
+    with Euler steps of dt (inputs held) it shrinks by (1 - gain dt) per step: 0 < gain dt < 2.
+    Floats or numpy arrays.
+    """
+    return -fz + physics.sat(-gain * (z - z_target), M)
+
+
+def wrap_angle(a):
+    """a wrapped to [-pi, pi) [rad]; floats or arrays."""
+    return (a + math.pi) % TWO_PI - math.pi
+
+
+def depth_ratio(H, alpha, k, omega, z):
+    """r = k alpha pi cos(pi z/H) / (omega H) (dimensionless, ERRATA 3): periodic iff |r| < 1."""
+    return k * alpha * math.pi * np.cos(math.pi * z / H) / (omega * H)
+
+
+def period_and_drift(H, alpha, k, omega, z):
+    """(r, T, dX) of a Lagrangian drifter held at depth z: the forward form of (6)-(7), corrected.
+
+    T = 2 pi / (omega sqrt(1 - r^2)) [s], dX = (2 pi / k)(1 / sqrt(1 - r^2) - 1) [m] per period;
+    T = inf and dX = nan where |r| >= 1 (trapped).  Scalars.
+    """
+    r = float(depth_ratio(H, alpha, k, omega, z))
+    if abs(r) >= 1.0:
+        return r, math.inf, math.nan
+    root = math.sqrt(1.0 - r * r)
+    return r, TWO_PI / (omega * root), TWO_PI / k * (1.0 / root - 1.0)
+
+
+def lemma42(H, z1, z2, T1, T2, dX1):
+    """Corrected Lemma 4.2: (alpha, k, omega) from the periods T1, T2 [s] held at z1, z2 [m] and the
+    displacement dX1 [m] over one period at z1.  Returns a dict; raises ValueError with the reason.
+
+    With c_i = cos(pi z_i/H) and K = k alpha pi / H, (6) reads (2 pi/T_i)^2 = omega^2 - K^2 c_i^2, so
+    K^2 = ((2 pi/T1)^2 - (2 pi/T2)^2) / (c2^2 - c1^2) and omega^2 = (2 pi/T1)^2 + K^2 c1^2; (7) reads
+    k dX1 = omega T1 - 2 pi.  alpha = |K| H / (|k| pi) > 0 (the sign of alpha is a shift of phi by pi);
+    omega > 0 by convention, and the sign of k (direction of propagation) is the sign of dX1.
+    """
+    c1, c2 = math.cos(math.pi * z1 / H), math.cos(math.pi * z2 / H)
+    if abs(c1 * c1 - c2 * c2) < 1e-9:
+        raise ValueError(f"cos^2(pi z/H) equal at z1 = {z1:g} and z2 = {z2:g} m: periods carry no K")
+    if not (T1 > 0.0 and T2 > 0.0 and math.isfinite(T1) and math.isfinite(T2)):
+        raise ValueError(f"periods must be positive and finite (T1 = {T1:g}, T2 = {T2:g} s)")
+    w1, w2 = TWO_PI / T1, TWO_PI / T2
+    K2 = (w1 * w1 - w2 * w2) / (c2 * c2 - c1 * c1)
+    if not K2 > 0.0:
+        raise ValueError(f"periods T1 = {T1:.6g} s, T2 = {T2:.6g} s are not ordered as (6) requires "
+                         "(the shallower |cos| must have the shorter period)")
+    omega = math.sqrt(w1 * w1 + K2 * c1 * c1)
+    lead = omega * T1 - TWO_PI  # > 0 whenever K2 > 0
+    if dX1 == 0.0 or not math.isfinite(dX1):
+        raise ValueError("no net displacement over the period at z1: k undetermined by (7)")
+    k = lead / dX1
+    alpha = math.sqrt(K2) * H / (abs(k) * math.pi)
+    return {"alpha": alpha, "k": k, "omega": omega}
+
+
+def lemma42_phase(H, alpha, k, omega, t, x, z, fx, fz):
+    """phi [rad] from samples (t, x, z, fx, fz) given alpha, k, omega: the last step of Lemma 4.2.
+
+    fx / (alpha pi/H cos(pi z/H)) = sin(theta) alone leaves theta or pi - theta (the arcsin
+    ambiguity); fz / (-alpha k sin(pi z/H)) = cos(theta) resolves it, so theta_n = atan2 of the two
+    and phi is the circular mean of theta_n - k x_n + omega t_n.
+    """
+    q = math.pi / H * np.asarray(z, float)
+    ax = alpha * math.pi / H * np.cos(q)
+    bz = -alpha * k * np.sin(q)
+    ax = np.where(np.abs(ax) < 1e-300, 1e-300, ax)
+    bz = np.where(np.abs(bz) < 1e-300, 1e-300, bz)
+    theta = np.arctan2(np.asarray(fx) / ax, np.asarray(fz) / bz)
+    psi = theta - k * np.asarray(x) + omega * np.asarray(t)
+    return float(np.angle(np.mean(np.exp(1j * psi))))
+
+
+# --- the least-squares refinement ---------------------------------------------------------------
+
+def _model(p, tc, xc, cq, sq, H, jacobian=True):
+    """The model (1) in the linear parametrisation p = (k, omega, P, Q), P + iQ = alpha e^(i phi'):
+
+    fx = (pi/H) c (P sin psi + Q cos psi), fz = -k s (P cos psi - Q sin psi), psi = k xc - omega tc
+    (c, s = cos, sin of pi z/H).  Returns fx, fz and, if asked, their Jacobians (N x 4 each).
+    """
+    k, om, P, Q = p
+    psi = k * xc - om * tc
+    S, C = np.sin(psi), np.cos(psi)
+    u = P * S + Q * C  # alpha sin(theta)
+    w = P * C - Q * S  # alpha cos(theta)
+    gx = (math.pi / H) * cq
+    ksq = k * sq
+    fx = gx * u
+    fz = -ksq * w
+    if not jacobian:
+        return fx, fz, None, None
+    jx = np.empty((tc.size, 4))
+    jz = np.empty((tc.size, 4))
+    gxw = gx * w
+    jx[:, 0] = gxw * xc
+    jx[:, 1] = -gxw * tc
+    jx[:, 2] = gx * S
+    jx[:, 3] = gx * C
+    ksqu = ksq * u
+    jz[:, 0] = ksqu * xc - sq * w
+    jz[:, 1] = -ksqu * tc
+    jz[:, 2] = -ksq * C
+    jz[:, 3] = ksq * S
+    return fx, fz, jx, jz
+
+
+def _linear_PQ(k, om, tc, xc, cq, sq, fx, fz, wx, wz, H):
+    """(P, Q) minimising the weighted residual for fixed (k, omega): the fit is linear in them."""
+    psi = k * xc - om * tc
+    S, C = np.sin(psi), np.cos(psi)
+    gx = wx * math.pi / H * cq
+    gz = wz * k * sq
+    a11 = np.dot(gx * S, gx * S) + np.dot(gz * C, gz * C)
+    a12 = np.dot(gx * S, gx * C) - np.dot(gz * C, gz * S)
+    a22 = np.dot(gx * C, gx * C) + np.dot(gz * S, gz * S)
+    b1 = np.dot(gx * S, wx * fx) - np.dot(gz * C, wz * fz)
+    b2 = np.dot(gx * C, wx * fx) + np.dot(gz * S, wz * fz)
+    det = a11 * a22 - a12 * a12
+    if not det > 0.0:
+        return 0.0, 0.0
+    return (a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
+
+
+def _lm(p, tc, xc, cq, sq, fx, fz, wx, wz, H, max_iter, step_tol=1e-13):
+    """Levenberg-Marquardt (Marquardt's diagonal scaling) on the weighted residuals.
+
+    Stops when the largest relative step falls below step_tol (k, omega relative to themselves,
+    P, Q to alpha) or no step lowers the cost.  Returns (p, cost, iterations).
+    """
+    p = np.array(p, float)
+
+    def residual_cost(q):
+        mx, mz, _, _ = _model(q, tc, xc, cq, sq, H, jacobian=False)
+        rx, rz = wx * (mx - fx), wz * (mz - fz)
+        return float(np.dot(rx, rx) + np.dot(rz, rz))
+
+    lam = 1e-3
+    cost = math.inf
+    it = 0
+    for it in range(1, max_iter + 1):
+        mx, mz, jx, jz = _model(p, tc, xc, cq, sq, H)
+        rx, rz = wx * (mx - fx), wz * (mz - fz)
+        cost = float(np.dot(rx, rx) + np.dot(rz, rz))
+        if wx != 1.0:
+            jx *= wx
+        if wz != 1.0:
+            jz *= wz
+        A = jx.T @ jx + jz.T @ jz
+        g = jx.T @ rx + jz.T @ rz
+        diag = np.diag(np.maximum(np.diag(A), 1e-300))
+        accepted = False
+        while lam < 1e12:
+            try:
+                step = np.linalg.solve(A + lam * diag, -g)
+            except np.linalg.LinAlgError:
+                lam *= 10.0
+                continue
+            trial = p + step
+            new_cost = residual_cost(trial)
+            if new_cost <= cost:
+                accepted = True
+                p, cost = trial, new_cost
+                lam = max(lam / 5.0, 1e-15)
+                break
+            lam *= 4.0
+        if not accepted:
+            break
+        amp = math.hypot(p[2], p[3])
+        scale = np.array([abs(p[0]), abs(p[1]), amp, amp]) + 1e-300
+        if np.max(np.abs(step) / scale) < step_tol:
+            break
+    return p, cost, it
+
+
+class _Problem:
+    """Centred, weighted samples of one fit (centring t and x conditions k, omega against phi)."""
+
+    def __init__(self, H, t, x, z, fx, fz, weights):
+        self.H = H
+        self.t0, self.x0 = float(np.mean(t)), float(np.mean(x))
+        self.tc, self.xc = t - self.t0, x - self.x0
+        q = math.pi / H * z
+        self.cq, self.sq = np.cos(q), np.sin(q)
+        self.fx, self.fz = fx, fz
+        self.wx, self.wz = weights
+        self.energy = float(np.dot(self.wx * fx, self.wx * fx) + np.dot(self.wz * fz, self.wz * fz))
+
+    def args(self, sub=slice(None)):
+        return (self.tc[sub], self.xc[sub], self.cq[sub], self.sq[sub], self.fx[sub], self.fz[sub],
+                self.wx, self.wz, self.H)
+
+    def result(self, p, cost, its):
+        k, om, P, Q = (float(v) for v in p)
+        if om < 0.0:  # (k, omega, P, Q) and (-k, -omega, -P, Q) give the same flow
+            k, om, P = -k, -om, -P
+        alpha = math.hypot(P, Q)
+        phi = wrap_angle(math.atan2(Q, P) - k * self.x0 + om * self.t0)
+        info = {"cost": cost, "residual_fraction": cost / self.energy if self.energy > 0 else math.inf,
+                "iterations": its, "samples": self.tc.size}
+        return {"alpha": alpha, "k": k, "omega": om, "phi": phi}, info
+
+    def internal(self, est):
+        """p = (k, omega, P, Q) of an estimate dict, in this problem's centred frame."""
+        k, om = est["k"], est["omega"]
+        ph = est["phi"] + k * self.x0 - om * self.t0
+        return np.array([k, om, est["alpha"] * math.cos(ph), est["alpha"] * math.sin(ph)])
+
+
+def default_weights(fx, fz):
+    """(wx, wz) = 1 / RMS of the measured fx and fz: each residual in its own signal's scale."""
+    rx, rz = math.sqrt(float(np.mean(fx * fx))), math.sqrt(float(np.mean(fz * fz)))
+    return (1.0 / rx if rx > 0 else 1.0, 1.0 / rz if rz > 0 else 1.0)
+
+
+def fit_wave(H, t, x, z, fx, fz, guesses, weights=None, max_iter=60, start=None, subset=2000):
+    """Least-squares fit of (1) to samples: fx_n, fz_n [m/s] measured at (t_n, x_n, z_n).
+
+    Minimises sum (wx (fx_model - fx_n))^2 + (wz (fz_model - fz_n))^2 over (k, omega, P, Q) with
+    P + iQ = alpha exp(i phi) (times a phase shift of the centred data), by Levenberg-Marquardt:
+    from each (k, omega) in ``guesses`` (P, Q from the exact linear sub-problem) on an evenly
+    thinned subset of about ``subset`` samples, then from the best of those (or from the estimate
+    dict ``start``) on all samples.  Default weights: ``default_weights``.
+    Returns ({alpha, k, omega, phi}, info) with info: cost, residual_fraction (cost over the weighted
+    data energy: 0 for a perfect fit, about 1 for pure noise), iterations.  omega > 0, alpha > 0.
+    """
+    t, x, z, fx, fz = (np.asarray(a, float) for a in (t, x, z, fx, fz))
+    prob = _Problem(H, t, x, z, fx, fz, default_weights(fx, fz) if weights is None else weights)
+    if start is not None:
+        p0 = prob.internal(start)
+    else:
+        stride = max(1, t.size // subset)
+        sub = prob.args(slice(None, None, stride))
+        p0, best_cost = None, math.inf
+        for k0, om0 in guesses:
+            if not (math.isfinite(k0) and math.isfinite(om0)) or k0 == 0.0 or om0 <= 0.0:
+                continue
+            P0, Q0 = _linear_PQ(k0, om0, *sub)
+            p, cost, _ = _lm((k0, om0, P0, Q0), *sub, max_iter=max_iter, step_tol=1e-8)
+            if cost < best_cost:
+                p0, best_cost = p, cost
+        if p0 is None:
+            raise ValueError("no usable initial guess for the fit")
+    return prob.result(*_lm(p0, *prob.args(), max_iter=max_iter))
+
+
+def residuals(H, t, x, z, fx, fz, est):
+    """(fx_model - fx, fz_model - fz) [m/s] of the wave ``est`` (dict alpha, k, omega, phi) at the
+    samples: physics.flow evaluated at (x_n, z_n, t_n)."""
+    mx, mz = physics.flow(np.asarray(x, float), np.asarray(z, float), np.asarray(t, float), H,
+                          est["alpha"], est["k"], est["omega"], est["phi"])
+    return mx - fx, mz - fz
+
+
+def savgol_smooth(y, half):
+    """Cubic Savitzky-Golay smoothing over 2 half + 1 samples: each sample replaced by the value at
+    its centre of the least-squares cubic through its window (exact for cubics, so a smooth track
+    keeps its shape while white noise shrinks by about sqrt(2.1 / (2 half + 1))).  The first and
+    last ``half`` samples take the cubic fitted to the first and last window."""
+    y = np.asarray(y, float)
+    m = int(half)
+    if m < 2 or y.size < 2 * m + 1:
+        return y.copy()
+    j = np.arange(-m, m + 1, dtype=float)
+    w = 3.0 * (3 * m * m + 3 * m - 1 - 5 * j * j) / ((2 * m + 1) * (4 * m * m + 4 * m - 3))
+    out = np.empty_like(y)
+    out[m:-m] = np.convolve(y, w, mode="valid")  # w is symmetric
+    for sl, at in ((slice(0, 2 * m + 1), slice(0, m)), (slice(-2 * m - 1, None), slice(-m, None))):
+        c = np.polyfit(j, y[sl], 3)
+        out[at] = np.polyval(c, j[:m] if at.start == 0 else j[-m:])
+    return out
+
+
+# --- noise model --------------------------------------------------------------------------------
+
+def signal_scales(H, alpha, k, omega):
+    """Scale of each measured signal for the true wave, the unit of the noise model [SI units].
+
+    v: alpha pi / H, the largest |fx| (surface and bottom);  fz: alpha |k|, the largest |fz|
+    (mid-depth);  a: omega alpha pi / H, the largest |dfx/dt| at a fixed point (the size of a
+    drifter's acceleration);  x: 1 / |k|, the distance over which the wave phase changes by 1 rad;
+    z: H / pi, the height over which pi z / H changes by 1 rad.  The flow depends on x and z only
+    through k x and pi z / H, so "noise of 1 % of the scale" means, for every signal alike, an error
+    of 1 % of the wave's amplitude (v, fz, a) or of 0.01 rad in its argument (x, z).  One scale per
+    signal for the whole water column (not the local amplitude at the drifter's depth), so the
+    noise is a property of the sensor, not of where the drifter is.
+    """
+    return {"x": 1.0 / abs(k), "z": H / math.pi, "v": alpha * math.pi / H,
+            "fz": alpha * abs(k), "a": omega * alpha * math.pi / H}
+
+
+def add_noise(rng, signals, level, scales):
+    """Measured signals: each signal named in ``scales`` plus level * scale * N(0, 1), independent
+    per sample and per signal (rng: numpy Generator); other signals (t) are returned unchanged.
+
+    signals: dict name -> float or array (x, z, v, a, fz, ...); level: e.g. 0.01 for 1 %;
+    scales: dict name -> scale, normally ``signal_scales`` of the true wave.
+    """
+    out = {}
+    for name, value in signals.items():
+        if name in scales and level:
+            noise = level * scales[name] * rng.standard_normal(np.shape(value))
+            out[name] = value + (float(noise) if np.ndim(value) == 0 else noise)
+        else:
+            out[name] = value
+    return out
+
+
+# --- consensus along the line graph -------------------------------------------------------------
+
+def estimate_vector(estimate):
+    """The dict {alpha, k, omega, phi} as an array in PARAMETERS order (for consensus_step)."""
+    return np.array([estimate[n] for n in PARAMETERS], float)
+
+
+def consensus_step(own, left, right, has_left, has_right, gain):
+    """One Laplacian averaging step of the estimates (alpha, k, omega, phi) on the line graph.
+
+    y_i <- y_i - gain (L y)_i, with (L y)_i from physics.line_laplacian; for phi the differences are
+    wrapped to [-pi, pi) first (averaging on the circle), and the result wrapped.  own, left, right:
+    sequences or arrays (..., 4) in PARAMETERS order; has_left / has_right: 1 where that neighbour
+    exists and has an estimate, else 0.  Stable (and order preserving) for 0 < gain <= 1/2 on a line
+    (degree <= 2); keeps the mean of alpha, k, omega and, while the phases span less than pi, of phi.
+    """
+    own, left, right = (np.asarray(a, float) for a in (own, left, right))
+    hl, hr = np.asarray(has_left, float), np.asarray(has_right, float)
+    lap = np.array(physics.line_laplacian(own, left, right, hl[..., None], hr[..., None]), float)
+    lap[..., 3] = physics.line_laplacian(0.0, wrap_angle(left[..., 3] - own[..., 3]),
+                                         wrap_angle(right[..., 3] - own[..., 3]), hl, hr)
+    new = own - gain * lap
+    new[..., 3] = wrap_angle(new[..., 3])
+    return new
+
+
+def consensus_iterations(n, gain, reduction=1e-6):
+    """Steps of ``consensus_step`` that shrink the disagreement of n drifters on a line by
+    ``reduction``: the contraction per step is rho = max over the path Laplacian's nonzero
+    eigenvalues lambda_j = 2 - 2 cos(j pi / n) of |1 - gain lambda_j|.  About n^2 ln(1/reduction) /
+    (gain pi^2) for large n (5 drifters, gain 1/3: 103 steps, i.e. 10.3 s at one step per 0.1 s).
+    """
+    if n <= 1:
+        return 0
+    lam = 2.0 - 2.0 * np.cos(np.arange(1, n) * math.pi / n)
+    rho = float(np.max(np.abs(1.0 - gain * lam)))
+    if rho >= 1.0:
+        raise ValueError(f"gain {gain} does not contract on a line of {n} drifters (need 0 < gain < "
+                         f"{2.0 / lam.max():.4g})")
+    return int(math.ceil(math.log(reduction) / math.log(rho)))
+
+
+# --- the estimator ------------------------------------------------------------------------------
+
+class WaveEstimator:
+    """Online estimator of (alpha, k, omega, phi) for one drifter, one sample per step.
+
+    Per communication step the controller calls ``observe(t, x, z, v, a, fz)`` with its own
+    measurements, then holds ``target_depth()`` with ``depth_keeping_command``; once ``status`` is
+    ``converged`` the dict ``estimate`` is final, once ``failed`` the string ``failure`` says why.
+
+    Mission: settle at z1 (mean |z - z1| <= settle_tol over settle_time s), record until ``periods`` full
+    periods of the water velocity (zero crossings, either direction, with hysteresis) are timed;
+    then the same at z2; then Lemma 4.2 and the least-squares fit of all samples recorded at the
+    two depths.  If at a depth no zero crossing comes for ``max_wait`` s, or the water velocity has
+    not changed (a trapped drifter) for ``stall_window`` s, the target moves closer to mid-depth:
+    cos(pi z/H) shrinks by ``trap_shrink`` (|r| shrinks with it), down to ``min_cos``.
+
+    H [m]; model physics.LAGRANGIAN or physics.DRAG; cd_over_m [1/s] (drag); z1, z2 [m] or None:
+    z1 defaults to cos(pi z1/H) = start_cos on the drifter's side of mid-depth (taken from its first
+    z), z2 to cos(pi z2/H) = depth2_ratio cos(pi z1/H).  resolution [m/s]: velocities below it count
+    as zero (sensor resolution); a wave whose |fx| and |fz| stay below it fails as too weak.
+    """
+
+    def __init__(self, H, model, cd_over_m=0.0, z1=None, z2=None, *, start_cos=0.5,
+                 depth2_ratio=0.5, trap_shrink=0.25, min_cos=1e-3, periods=1, settle_tol=None,
+                 settle_time=10.0, max_wait=3000.0, stall_window=600.0, stall_blocks=6,
+                 stall_tol=0.02, hysteresis=0.3, resolution=1e-6, max_residual=0.5,
+                 period_tol=0.05, smooth=True):
+        if model not in (physics.LAGRANGIAN, physics.DRAG):
+            raise ValueError(f"unknown drifter model {model!r}")
+        if model == physics.DRAG and not cd_over_m > 0.0:
+            raise ValueError("the drag model needs cd_over_m > 0")
+        self.H = float(H)
+        self.model = model
+        self.cd_over_m = float(cd_over_m)
+        self._drag = model == physics.DRAG
+        self._d1 = None if z1 is None else self._cos_of(z1, "z1")
+        self._d2_fixed = z2 is not None
+        self._d2 = None if z2 is None else self._cos_of(z2, "z2")
+        if self._d1 is not None and self._d2 is not None and abs(self._d1 ** 2 - self._d2 ** 2) < 1e-6:
+            raise ValueError("z1 and z2 must differ in cos^2(pi z/H) (Lemma 4.2 needs c1^2 != c2^2)")
+        self.start_cos, self.depth2_ratio, self.trap_shrink = start_cos, depth2_ratio, trap_shrink
+        self.min_cos, self.periods = min_cos, int(periods)
+        self.settle_tol = 0.02 * self.H if settle_tol is None else float(settle_tol)
+        self.settle_time, self.max_wait = float(settle_time), float(max_wait)
+        self.stall_window, self.stall_tol = float(stall_window), float(stall_tol)
+        self._block_len = self.stall_window / stall_blocks
+        self._blocks = deque(maxlen=int(stall_blocks))
+        self.hysteresis, self.resolution = float(hysteresis), float(resolution)
+        self.max_residual, self.period_tol, self.smooth = max_residual, period_tol, bool(smooth)
+
+        self.status = SETTLING
+        self.stage = 1  #: which depth is being sought or recorded (1 or 2)
+        self.estimate = None  #: {alpha, k, omega, phi} once converged
+        self.lemma_estimate = None  #: Lemma 4.2 alone (before the fit), for diagnostics
+        self.fit_info = None
+        self.failure = ""  #: one-line reason once failed
+        self.log = []  #: (t, message) of every decision
+        self.phases = []  #: per completed depth: z, cos, T, dX, t0, t1 and the sample arrays
+        self.t_done = None  #: time of convergence / failure [s]
+        self._z_target = None if self._d1 is None else self._z_of(self._d1)
+        self._settle_t0, self._settle_ok = None, False
+
+    # -- geometry ---------------------------------------------------------------------------------
+    def _cos_of(self, z, name):
+        if not -self.H < z < 0.0:
+            raise ValueError(f"{name} = {z} m must lie strictly inside the water column (-H, 0)")
+        d = math.cos(math.pi * z / self.H)
+        if abs(d) < 1e-12:
+            raise ValueError(f"{name} = {z} m is mid-depth: no horizontal flow to time there")
+        return d
+
+    def _z_of(self, d):
+        return float(physics.depth_from_d(d, self.H))
+
+    # -- public -----------------------------------------------------------------------------------
+    def target_depth(self):
+        """The depth [m] to hold now (the last held depth once converged or failed)."""
+        return self._z_target
+
+    @property
+    def done(self):
+        return self.status in (CONVERGED, FAILED)
+
+    def observe(self, t, x, z, v, a, fz):
+        """Feed one sample: time t [s], own x, z [m], v [m/s], a = dv/dt [m/s^2] (drag model only),
+        fz [m/s] (vertical water velocity at the drifter).  Returns ``status``.  O(1) per sample,
+        except at the end of a phase (crossing refinement; the fit once, at the very end)."""
+        status = self.status
+        if status is CONVERGED or status is FAILED:
+            return status
+        if self._z_target is None:
+            side = 1.0 if z >= -0.5 * self.H else -1.0
+            self._d1 = side * self.start_cos
+            self._z_target = self._z_of(self._d1)
+            self.log.append((t, f"first depth z1 = {self._z_target:.4g} m"))
+        fx = v + a / self.cd_over_m if self._drag else v
+        if status is SETTLING:
+            # settled once the mean measured depth over each of two consecutive windows of
+            # settle_time / 2 is within settle_tol of the target (means, so depth noise passes)
+            if self._settle_t0 is None:
+                self._settle_t0, self._settle_sum, self._settle_n = t, 0.0, 0
+            self._settle_sum += z
+            self._settle_n += 1
+            if t - self._settle_t0 >= 0.5 * self.settle_time:
+                ok = abs(self._settle_sum / self._settle_n - self._z_target) <= self.settle_tol
+                if ok and self._settle_ok:
+                    self._begin_phase(t)
+                self._settle_ok = ok
+                self._settle_t0, self._settle_sum, self._settle_n = t, 0.0, 0
+            return self.status
+        self._record(t, x, z, fx, fz)
+        return self.status
+
+    # -- recording at a held depth ----------------------------------------------------------------
+    def _begin_phase(self, t):
+        self.status = DEPTH1 if self.stage == 1 else DEPTH2
+        self._t_phase = t
+        self._buf = tuple(array.array("d") for _ in range(5))  # t, x, z, fx, fz
+        self._app = tuple(b.append for b in self._buf)
+        d = self._d1 if self.stage == 1 else self._d2
+        s = math.sqrt(max(1.0 - d * d, 0.0))
+        self._use_fz = s >= abs(d)  # the signal with the larger amplitude (in its own scale)
+        self._n = 0
+        self._h = math.inf  # no crossing events before the first threshold update
+        self._next_update = _CHUNK
+        self._i_upd = 0  # samples [0, _i_upd) are summarised in the statistics below
+        self._ymax = self._fxmax = self._fzmax = 0.0
+        self._dsum = 0.0
+        self._side = 0
+        self._last_lo = self._last_hi = 0
+        self._cross = {1: [], -1: []}
+        self._last_event = t
+        self._blocks.clear()
+        self._block_i = 0
+        self._block_t = t
+        self.log.append((t, f"settled at z = {self._z_target:.4g} m, recording ({self.status})"))
+
+    def _record(self, t, x, z, fx, fz):
+        """The per-sample work while holding a depth: append, and the zero-crossing detector, a
+        Schmitt trigger on the chosen water velocity with the band +-h (h refreshed per chunk)."""
+        app = self._app
+        app[0](t)
+        app[1](x)
+        app[2](z)
+        app[3](fx)
+        app[4](fz)
+        n = self._n
+        self._n = n + 1
+        y = fz if self._use_fz else fx
+        h = self._h
+        if y < -h:
+            if self._side == 1:
+                self._side = -1
+                if self._crossing(-1, self._last_hi, n, t):
+                    return  # downward crossing between the last sample above +h and this one
+            self._side = -1
+            self._last_lo = n
+        elif y > h:
+            if self._side == -1:
+                self._side = 1
+                if self._crossing(1, self._last_lo, n, t):
+                    return  # upward crossing between the last sample below -h and this one
+            self._side = 1
+            self._last_hi = n
+        if n + 1 >= self._next_update:
+            self._update(t)
+
+    def _update(self, t):
+        """Once per chunk of samples (vectorised, so O(1) per sample amortised): the running
+        amplitudes, the noise level, the hysteresis band, and once per block the stall checks."""
+        i0, n = self._i_upd, self._n
+        self._i_upd = n
+        self._next_update = n + _CHUNK
+        fx = np.frombuffer(self._buf[3], float)
+        fz = np.frombuffer(self._buf[4], float)
+        self._fxmax = max(self._fxmax, float(np.max(np.abs(fx[i0:n]))))
+        self._fzmax = max(self._fzmax, float(np.max(np.abs(fz[i0:n]))))
+        y = fz if self._use_fz else fx
+        dy = np.diff(y[max(i0 - 1, 0):n])
+        self._dsum += float(np.dot(dy, dy))
+        self._ymax = self._fzmax if self._use_fz else self._fxmax
+        # band: a fraction of the amplitude seen, at least 4 sigma of the sample-to-sample noise
+        # (sigma^2 ~ mean(dy^2) / 2, an upper bound: dy includes the signal's own change) and at
+        # least the resolution
+        noise = 2.83 * math.sqrt(self._dsum / max(n - 1, 1))
+        self._h = max(self.hysteresis * self._ymax, noise, self.resolution)
+        if t - self._block_t >= self._block_len:
+            j = self._block_i
+            self._blocks.append((float(np.mean(fx[j:n])), float(np.mean(fz[j:n]))))
+            self._block_i = n
+            self._block_t = t
+            self._check_progress(t)
+
+    def _crossing(self, direction, i0, i1, t):
+        """A zero crossing between samples i0 and i1 (from beyond -h to beyond +h or back): time it,
+        and end the phase when enough periods are timed.  Returns True if the phase ended."""
+        tt = np.frombuffer(self._buf[0], float)[i0:i1 + 1]
+        xx = np.frombuffer(self._buf[1], float)[i0:i1 + 1]
+        yy = np.frombuffer(self._buf[4] if self._use_fz else self._buf[3], float)[i0:i1 + 1]
+        tc, xc = _zero_crossing(tt, xx, yy)
+        self._last_event = t
+        lst = self._cross[direction]
+        lst.append((tc, xc))
+        if len(lst) > self.periods:
+            (ta, xa), (tb, xb) = lst[-1 - self.periods], lst[-1]
+            self._end_phase(t, (tb - ta) / self.periods, (xb - xa) / self.periods)
+            return True
+        return False
+
+    def _check_progress(self, t):
+        waited = t - self._last_event
+        dur = t - self._t_phase
+        if dur >= min(self.stall_window, self.max_wait) and \
+                max(self._fxmax, self._fzmax) < self.resolution:
+            self._fail(t, f"wave too weak to measure: |fx| <= {self._fxmax:.3g} m/s and |fz| <= "
+                          f"{self._fzmax:.3g} m/s over {dur:.0f} s at z = {self._z_target:.4g} m, "
+                          f"below the velocity resolution {self.resolution:g} m/s")
+            return
+        if waited > self.max_wait:
+            self._move(t, f"no zero crossing of the water velocity for {waited:.0f} s")
+            return
+        if len(self._blocks) == self._blocks.maxlen and waited >= self.stall_window:
+            bx = [b[0] for b in self._blocks]
+            bz = [b[1] for b in self._blocks]
+            if max(bx) - min(bx) <= self.stall_tol * self._fxmax and \
+                    max(bz) - min(bz) <= self.stall_tol * self._fzmax:
+                self._move(t, f"water velocity constant for {self.stall_window:.0f} s "
+                              f"(fx = {bx[-1]:.4g} m/s: trapped at a wave phase, |r| >= 1)")
+
+    def _move(self, t, reason):
+        """No period at this depth: move closer to mid-depth (|cos| times trap_shrink)."""
+        if self.stage == 1:
+            d = self._d1 * self.trap_shrink
+        else:
+            d = self._d2 * self.trap_shrink
+            if abs(d * d - self._d1 * self._d1) < 1e-6:
+                d *= self.trap_shrink
+        if abs(d) < self.min_cos:
+            self._fail(t, f"{reason} at z = {self._z_target:.4g} m, and no periodic motion at any "
+                          f"depth down to |cos(pi z/H)| = {self.min_cos:g}")
+            return
+        if self.stage == 1:
+            self._d1 = d
+            if not self._d2_fixed:
+                self._d2 = None
+        else:
+            self._d2 = d
+        self._z_target = self._z_of(d)
+        self.log.append((t, f"{reason}: moving to z = {self._z_target:.4g} m (cos = {d:.4g})"))
+        self.status = SETTLING
+        self._settle_t0, self._settle_ok = None, False
+        self._buf = None
+
+    def _end_phase(self, t, T, dX):
+        arrays = tuple(np.frombuffer(b, float).copy() for b in self._buf)
+        d = self._d1 if self.stage == 1 else self._d2
+        self.phases.append({"z": self._z_target, "cos": d, "T": T, "dX": dX,
+                            "t0": self._t_phase, "t1": t, "data": arrays})
+        self._buf = None
+        self.log.append((t, f"period at z = {self._z_target:.4g} m: T = {T:.6g} s, dX = {dX:.6g} m"))
+        if self.stage == 1:
+            self.stage = 2
+            if self._d2 is None:
+                self._d2 = self._d1 * self.depth2_ratio
+            self._z_target = self._z_of(self._d2)
+            self.status = SETTLING
+            self._settle_t0, self._settle_ok = None, False
+        else:
+            self._finish(t)
+
+    # -- the end: Lemma 4.2, the fit, the checks ----------------------------------------------
+    def _fail(self, t, reason):
+        self.status = FAILED
+        self.failure = reason
+        self.estimate = None
+        self.t_done = t
+        self.log.append((t, "failed: " + reason))
+
+    def _finish(self, t):
+        p1, p2 = self.phases[-2], self.phases[-1]
+        data = [np.concatenate((p1["data"][i], p2["data"][i])) for i in range(5)]
+        tt, xx, zz, fx, fz = data
+        H = self.H
+        guesses = []
+        lemma = None
+        try:
+            lemma = lemma42(H, p1["z"], p2["z"], p1["T"], p2["T"], p1["dX"])
+            lemma["phi"] = lemma42_phase(H, lemma["alpha"], lemma["k"], lemma["omega"],
+                                         tt, xx, zz, fx, fz)
+            guesses.append((lemma["k"], lemma["omega"]))
+            self.lemma_estimate = lemma
+        except ValueError as err:
+            self.log.append((t, f"Lemma 4.2 unusable ({err}); fitting from amplitudes"))
+        # omega: Lemma's, else the faster of the two observed frequencies (a lower bound)
+        om0 = lemma["omega"] if lemma else max(TWO_PI / p1["T"], TWO_PI / p2["T"])
+        # k from the amplitude ratio of fz and fx (independent of the displacement):
+        # |fz| / |fx| = |k| H |sin| / (pi |cos|) at each depth
+        for p in (p1, p2):
+            _, _, zp, fxp, fzp = p["data"]
+            q = math.pi / H * float(np.mean(zp))
+            ax, az = math.sqrt(float(np.mean(fxp ** 2))), math.sqrt(float(np.mean(fzp ** 2)))
+            if ax > 0.0 and abs(math.cos(q)) > 0.0 and abs(math.sin(q)) > 0.0:
+                kr = az / ax * math.pi * abs(math.cos(q)) / (H * abs(math.sin(q)))
+                guesses += [(kr, om0), (-kr, om0)]  # the sign of k from the fit, not from dX
+        try:
+            est, info = fit_wave(H, tt, xx, zz, fx, fz, guesses)
+            info["noisy"] = info["residual_fraction"] > _EXACT
+            if info["noisy"] and self.smooth:
+                est, info = self._noisy_refit(est, data)
+        except (ValueError, np.linalg.LinAlgError, FloatingPointError) as err:
+            self._fail(t, f"least-squares fit impossible: {err}")
+            return
+        self.fit_info = info
+        reason = self._check(est, info, p1, p2)
+        if reason:
+            self._fail(t, reason)
+            return
+        self.estimate = est
+        self.status = CONVERGED
+        self.t_done = t
+        self.log.append((t, "converged: " + ", ".join(f"{n} = {est[n]:.8g}" for n in PARAMETERS)))
+
+    def _noisy_refit(self, est, data):
+        """The fit for noisy samples.  Noise in the measured x and z sits inside sin(k x - ...) and
+        cos(pi z/H), where least squares is biased (errors in variables: k shrinks by about
+        var(noise x) / var(x), alpha by var(noise c) / c^2); so x and z are first smoothed per phase
+        (cubic Savitzky-Golay over a tenth of the period, which keeps the track), then fx and fz
+        are reweighted by their residual RMS (the maximum-likelihood weights for white noise)."""
+        tt, xx, zz, fx, fz = data
+        p1, p2 = self.phases[-2], self.phases[-1]
+        n1 = p1["data"][0].size
+        dt = float(np.median(np.diff(tt[:n1]))) if n1 > 1 else 1.0
+        xs, zs = [], []
+        for p, sl in ((p1, slice(0, n1)), (p2, slice(n1, None))):
+            half = int(min(max(round(p["T"] / (20.0 * dt)), 2), 50))
+            xs.append(savgol_smooth(xx[sl], half))
+            zs.append(savgol_smooth(zz[sl], half))
+        xs, zs = np.concatenate(xs), np.concatenate(zs)
+        est, info = fit_wave(self.H, tt, xs, zs, fx, fz, (), start=est)
+        for _ in range(2):
+            rx, rz = residuals(self.H, tt, xs, zs, fx, fz, est)
+            sx, sz = math.sqrt(float(np.mean(rx * rx))), math.sqrt(float(np.mean(rz * rz)))
+            ax, az = (1.0 / w for w in default_weights(fx, fz))
+            weights = (1.0 / max(sx, 1e-9 * ax, 1e-300), 1.0 / max(sz, 1e-9 * az, 1e-300))
+            est, _ = fit_wave(self.H, tt, xs, zs, fx, fz, (), start=est, weights=weights)
+        # report the residual in the default (signal-RMS) weights, the scale of the acceptance test
+        rx, rz = residuals(self.H, tt, xs, zs, fx, fz, est)
+        wx, wz = default_weights(fx, fz)
+        cost = float(np.dot(wx * rx, wx * rx) + np.dot(wz * rz, wz * rz))
+        energy = float(np.dot(wx * fx, wx * fx) + np.dot(wz * fz, wz * fz))
+        info.update(cost=cost, residual_fraction=cost / energy, noisy=True,
+                    noise_rms=(math.sqrt(float(np.mean(rx * rx))), math.sqrt(float(np.mean(rz * rz)))))
+        return est, info
+
+    def _check(self, est, info, p1, p2):
+        """Reason to reject a fit, or ''."""
+        if not all(math.isfinite(est[n]) for n in PARAMETERS) or est["alpha"] <= 0.0:
+            return f"fit diverged ({est})"
+        if info["residual_fraction"] > self.max_residual:
+            return (f"the wave model explains only {100 * (1 - info['residual_fraction']):.0f} % of "
+                    "the measured water velocity (noise or no wave)")
+        for p in (p1, p2):
+            r, T, _ = period_and_drift(self.H, est["alpha"], est["k"], est["omega"], p["z"])
+            if not abs(T - p["T"]) <= self.period_tol * p["T"]:
+                return (f"fitted wave predicts T = {T:.4g} s at z = {p['z']:.4g} m (r = {r:.3g}), "
+                        f"measured {p['T']:.4g} s")
+        return ""
+
+
+def _zero_crossing(t, x, y):
+    """(t0, x(t0)) where y crosses zero inside the band segment t, x, y (y from one side of the
+    hysteresis band to the other): cubic least-squares fits of y and x over the segment (robust to
+    noise), the root nearest the last sign change; linear interpolation for short segments."""
+    n = t.size
+    sgn = np.signbit(y)
+    change = np.nonzero(sgn[1:] != sgn[:-1])[0]
+    j = int(change[-1]) if change.size else n - 2
+    j = min(max(j, 0), n - 2)
+    y0, y1 = y[j], y[j + 1]
+    f = y0 / (y0 - y1) if y0 != y1 else 0.5
+    t_lin = t[j] + f * (t[j + 1] - t[j])
+    x_lin = x[j] + f * (x[j + 1] - x[j])
+    if n < 8:
+        return float(t_lin), float(x_lin)
+    tm, ts = 0.5 * (t[0] + t[-1]), 0.5 * (t[-1] - t[0])
+    tau = (t - tm) / ts
+    cy = np.polyfit(tau, y, 3)
+    roots = np.roots(cy)
+    roots = roots[np.abs(roots.imag) < 1e-9].real
+    roots = roots[(roots >= -1.0) & (roots <= 1.0)]
+    if roots.size == 0:
+        return float(t_lin), float(x_lin)
+    tau0 = float(roots[np.argmin(np.abs(roots - (t_lin - tm) / ts))])
+    cx = np.polyfit(tau, x, 3)
+    return tm + ts * tau0, float(np.polyval(cx, tau0))
