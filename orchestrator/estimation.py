@@ -1,4 +1,4 @@
-"""Wave-parameter estimation by one depth-keeping drifter (Section IV, Lemma 4.2; ERRATA 2, 3, 6, 8).
+"""Wave-parameter estimation by one depth-keeping drifter (Section IV, Lemma 4.2; ERRATA 2, 3, 6, 8)
 
 Convention (physics.py): z is height, surface 0, bottom -H, d = cos(pi z/H).  Derivations, signs
 and measured errors: docs/estimation.md.
@@ -80,21 +80,23 @@ def lemma42(H, z1, z2, T1, T2, dX1):
     """Corrected Lemma 4.2: (alpha, k, omega) from the periods T1, T2 [s] held at z1, z2 [m] and the
     displacement dX1 [m] over one period at z1.  Returns a dict; raises ValueError with the reason.
 
-    With c_i = cos(pi z_i/H) and K = k alpha pi / H, (6) reads (2 pi/T_i)^2 = omega^2 - K^2 c_i^2, so
-    K^2 = ((2 pi/T1)^2 - (2 pi/T2)^2) / (c2^2 - c1^2) and omega^2 = (2 pi/T1)^2 + K^2 c1^2; (7) reads
-    k dX1 = omega T1 - 2 pi.  alpha = |K| H / (|k| pi) > 0 (the sign of alpha is a shift of phi by pi);
-    omega > 0 by convention, and the sign of k (direction of propagation) is the sign of dX1.
+    With c_i = cos(pi z_i/H) and K = k alpha pi / H, (6) reads (2 pi/T_i)^2 = omega^2 - K^2 c_i^2,
+    so K^2 = ((2 pi/T1)^2 - (2 pi/T2)^2) / (c2^2 - c1^2) and omega^2 = (2 pi/T1)^2 + K^2 c1^2;
+    (7) reads k dX1 = omega T1 - 2 pi.  alpha = |K| H / (|k| pi) > 0 (the sign of alpha is a shift
+    of phi by pi); omega > 0 by convention, and the sign of k (propagation) is the sign of dX1.
     """
     c1, c2 = math.cos(math.pi * z1 / H), math.cos(math.pi * z2 / H)
     if abs(c1 * c1 - c2 * c2) < 1e-9:
-        raise ValueError(f"cos^2(pi z/H) equal at z1 = {z1:g} and z2 = {z2:g} m: periods carry no K")
+        raise ValueError(f"cos^2(pi z/H) equal at z1 = {z1:g} and z2 = {z2:g} m: "
+                         "the periods carry no K")
     if not (T1 > 0.0 and T2 > 0.0 and math.isfinite(T1) and math.isfinite(T2)):
         raise ValueError(f"periods must be positive and finite (T1 = {T1:g}, T2 = {T2:g} s)")
     w1, w2 = TWO_PI / T1, TWO_PI / T2
     K2 = (w1 * w1 - w2 * w2) / (c2 * c2 - c1 * c1)
     if not K2 > 0.0:
-        raise ValueError(f"periods T1 = {T1:.6g} s, T2 = {T2:.6g} s are not ordered as (6) requires "
-                         "(the shallower |cos| must have the shorter period)")
+        raise ValueError(f"periods T1 = {T1:.6g} s, T2 = {T2:.6g} s are not ordered as (6) "
+                         "requires (the depth nearer mid-depth, smaller |cos(pi z/H)|, has the "
+                         "shorter period)")
     omega = math.sqrt(w1 * w1 + K2 * c1 * c1)
     lead = omega * T1 - TWO_PI  # > 0 whenever K2 > 0
     if dX1 == 0.0 or not math.isfinite(dX1):
@@ -246,8 +248,9 @@ class _Problem:
             k, om, P = -k, -om, -P
         alpha = math.hypot(P, Q)
         phi = wrap_angle(math.atan2(Q, P) - k * self.x0 + om * self.t0)
-        info = {"cost": cost, "residual_fraction": cost / self.energy if self.energy > 0 else math.inf,
-                "iterations": its, "samples": self.tc.size}
+        fraction = cost / self.energy if self.energy > 0 else math.inf
+        info = {"cost": cost, "residual_fraction": fraction, "iterations": its,
+                "samples": self.tc.size}
         return {"alpha": alpha, "k": k, "omega": om, "phi": phi}, info
 
     def internal(self, est):
@@ -271,8 +274,9 @@ def fit_wave(H, t, x, z, fx, fz, guesses, weights=None, max_iter=60, start=None,
     from each (k, omega) in ``guesses`` (P, Q from the exact linear sub-problem) on an evenly
     thinned subset of about ``subset`` samples, then from the best of those (or from the estimate
     dict ``start``) on all samples.  Default weights: ``default_weights``.
-    Returns ({alpha, k, omega, phi}, info) with info: cost, residual_fraction (cost over the weighted
-    data energy: 0 for a perfect fit, about 1 for pure noise), iterations.  omega > 0, alpha > 0.
+    Returns ({alpha, k, omega, phi}, info) with info: cost, residual_fraction (cost over the
+    weighted data energy: 0 for a perfect fit, about 1 for pure noise), iterations.
+    omega > 0, alpha > 0.
     """
     t, x, z, fx, fz = (np.asarray(a, float) for a in (t, x, z, fx, fz))
     prob = _Problem(H, t, x, z, fx, fz, default_weights(fx, fz) if weights is None else weights)
@@ -369,8 +373,9 @@ def consensus_step(own, left, right, has_left, has_right, gain):
     y_i <- y_i - gain (L y)_i, with (L y)_i from physics.line_laplacian; for phi the differences are
     wrapped to [-pi, pi) first (averaging on the circle), and the result wrapped.  own, left, right:
     sequences or arrays (..., 4) in PARAMETERS order; has_left / has_right: 1 where that neighbour
-    exists and has an estimate, else 0.  Stable (and order preserving) for 0 < gain <= 1/2 on a line
-    (degree <= 2); keeps the mean of alpha, k, omega and, while the phases span less than pi, of phi.
+    exists and has an estimate, else 0.  Contracts for 0 < gain <= 1/2 on a line (degree <= 2);
+    keeps the mean of alpha, k, omega, and of phi unwrapped around any one of the phases while they
+    span less than pi.
     """
     own, left, right = (np.asarray(a, float) for a in (own, left, right))
     hl, hr = np.asarray(has_left, float), np.asarray(has_right, float)
@@ -386,15 +391,16 @@ def consensus_iterations(n, gain, reduction=1e-6):
     """Steps of ``consensus_step`` that shrink the disagreement of n drifters on a line by
     ``reduction``: the contraction per step is rho = max over the path Laplacian's nonzero
     eigenvalues lambda_j = 2 - 2 cos(j pi / n) of |1 - gain lambda_j|.  About n^2 ln(1/reduction) /
-    (gain pi^2) for large n (5 drifters, gain 1/3: 103 steps, i.e. 10.3 s at one step per 0.1 s).
+    (gain pi^2) for large n.  gain = 1/2 is the fastest on any line (rho = cos(pi / n)): 5 drifters
+    need 66 steps for 1e-6 (gain 1/3: 102), i.e. 6.6 s at one step per 0.1 s.
     """
     if n <= 1:
         return 0
     lam = 2.0 - 2.0 * np.cos(np.arange(1, n) * math.pi / n)
     rho = float(np.max(np.abs(1.0 - gain * lam)))
     if rho >= 1.0:
-        raise ValueError(f"gain {gain} does not contract on a line of {n} drifters (need 0 < gain < "
-                         f"{2.0 / lam.max():.4g})")
+        raise ValueError(f"gain {gain} does not contract on a line of {n} drifters "
+                         f"(need 0 < gain < {2.0 / lam.max():.4g})")
     return int(math.ceil(math.log(reduction) / math.log(rho)))
 
 
@@ -407,12 +413,13 @@ class WaveEstimator:
     measurements, then holds ``target_depth()`` with ``depth_keeping_command``; once ``status`` is
     ``converged`` the dict ``estimate`` is final, once ``failed`` the string ``failure`` says why.
 
-    Mission: settle at z1 (mean |z - z1| <= settle_tol over settle_time s), record until ``periods`` full
-    periods of the water velocity (zero crossings, either direction, with hysteresis) are timed;
-    then the same at z2; then Lemma 4.2 and the least-squares fit of all samples recorded at the
-    two depths.  If at a depth no zero crossing comes for ``max_wait`` s, or the water velocity has
-    not changed (a trapped drifter) for ``stall_window`` s, the target moves closer to mid-depth:
-    cos(pi z/H) shrinks by ``trap_shrink`` (|r| shrinks with it), down to ``min_cos``.
+    Mission: settle at z1 (mean |z - z1| <= settle_tol over settle_time s), record until
+    ``periods`` full periods of the water velocity are timed (zero crossings in either direction,
+    with hysteresis); then the same at z2; then Lemma 4.2 and the least-squares fit of all samples
+    recorded at the two depths.  If at a depth no zero crossing comes for ``max_wait`` s, or the
+    water velocity has not changed (a trapped drifter) for ``stall_window`` s, the target moves
+    closer to mid-depth: cos(pi z/H) shrinks by ``trap_shrink`` (|r| shrinks with it), down to
+    ``min_cos``.
 
     H [m]; model physics.LAGRANGIAN or physics.DRAG; cd_over_m [1/s] (drag); z1, z2 [m] or None:
     z1 defaults to cos(pi z1/H) = start_cos on the drifter's side of mid-depth (taken from its first
@@ -436,8 +443,10 @@ class WaveEstimator:
         self._d1 = None if z1 is None else self._cos_of(z1, "z1")
         self._d2_fixed = z2 is not None
         self._d2 = None if z2 is None else self._cos_of(z2, "z2")
-        if self._d1 is not None and self._d2 is not None and abs(self._d1 ** 2 - self._d2 ** 2) < 1e-6:
-            raise ValueError("z1 and z2 must differ in cos^2(pi z/H) (Lemma 4.2 needs c1^2 != c2^2)")
+        if self._d1 is not None and self._d2 is not None and \
+                abs(self._d1 ** 2 - self._d2 ** 2) < 1e-6:
+            raise ValueError("z1 and z2 must differ in cos^2(pi z/H) "
+                             "(Lemma 4.2 needs c1^2 != c2^2)")
         self.start_cos, self.depth2_ratio, self.trap_shrink = start_cos, depth2_ratio, trap_shrink
         self.min_cos, self.periods = min_cos, int(periods)
         self.settle_tol = 0.02 * self.H if settle_tol is None else float(settle_tol)
@@ -493,7 +502,7 @@ class WaveEstimator:
             self._d1 = side * self.start_cos
             self._z_target = self._z_of(self._d1)
             self.log.append((t, f"first depth z1 = {self._z_target:.4g} m"))
-        fx = v + a / self.cd_over_m if self._drag else v
+        fx = physics.water_velocity_from_drag(v, a, self.cd_over_m) if self._drag else v
         if status is SETTLING:
             # settled once the mean measured depth over each of two consecutive windows of
             # settle_time / 2 is within settle_tol of the target (means, so depth noise passes)
@@ -625,7 +634,8 @@ class WaveEstimator:
             if max(bx) - min(bx) <= self.stall_tol * self._fxmax and \
                     max(bz) - min(bz) <= self.stall_tol * self._fzmax:
                 self._move(t, f"water velocity constant for {self.stall_window:.0f} s "
-                              f"(fx = {bx[-1]:.4g} m/s: trapped at a wave phase, |r| >= 1)")
+                              f"(fx = {bx[-1]:.4g} m/s: trapped at a wave phase, |r| >= 1, "
+                              "or no wave)")
 
     def _move(self, t, reason):
         """No period at this depth: move closer to mid-depth (|cos| times trap_shrink)."""
@@ -657,7 +667,8 @@ class WaveEstimator:
         self.phases.append({"z": self._z_target, "cos": d, "T": T, "dX": dX,
                             "t0": self._t_phase, "t1": t, "data": arrays})
         self._buf = None
-        self.log.append((t, f"period at z = {self._z_target:.4g} m: T = {T:.6g} s, dX = {dX:.6g} m"))
+        self.log.append((t, f"period at z = {self._z_target:.4g} m: T = {T:.6g} s, "
+                            f"dX = {dX:.6g} m"))
         if self.stage == 1:
             self.stage = 2
             if self._d2 is None:
@@ -749,7 +760,8 @@ class WaveEstimator:
         cost = float(np.dot(wx * rx, wx * rx) + np.dot(wz * rz, wz * rz))
         energy = float(np.dot(wx * fx, wx * fx) + np.dot(wz * fz, wz * fz))
         info.update(cost=cost, residual_fraction=cost / energy, noisy=True,
-                    noise_rms=(math.sqrt(float(np.mean(rx * rx))), math.sqrt(float(np.mean(rz * rz)))))
+                    noise_rms=(math.sqrt(float(np.mean(rx * rx))),
+                               math.sqrt(float(np.mean(rz * rz)))))
         return est, info
 
     def _check(self, est, info, p1, p2):
@@ -757,8 +769,9 @@ class WaveEstimator:
         if not all(math.isfinite(est[n]) for n in PARAMETERS) or est["alpha"] <= 0.0:
             return f"fit diverged ({est})"
         if info["residual_fraction"] > self.max_residual:
-            return (f"the wave model explains only {100 * (1 - info['residual_fraction']):.0f} % of "
-                    "the measured water velocity (noise or no wave)")
+            explained = 100.0 * (1.0 - info["residual_fraction"])
+            return (f"the wave model explains only {explained:.0f} % of the measured water "
+                    "velocity (noise or no wave)")
         for p in (p1, p2):
             r, T, _ = period_and_drift(self.H, est["alpha"], est["k"], est["omega"], p["z"])
             if not abs(T - p["T"]) <= self.period_tol * p["T"]:
