@@ -62,6 +62,27 @@ class Slave(Fmi2Slave):
                                variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact,
                                description=description, unit=unit))
 
+    def ocean_probe_signals(self):
+        """The ocean role's contract signals (docs/interfaces.md): inputs x, z; outputs fx, fz."""
+        self.input("x", 0.0, "probe position along the wave propagation direction", "m")
+        self.input("z", -50.0, "probe height (surface 0, bottom -H)", "m")
+        self.output("fx", "horizontal water velocity at (x, z, t)", "m/s")
+        self.output("fz", "vertical water velocity at (x, z, t), positive up", "m/s")
+
+    def vehicle_signals(self, v0_note=""):
+        """The vehicle role's contract: H, x0, z0, v0; inputs fx, fz, u; outputs x, z, v, a."""
+        self.parameter("H", 100.0, "water depth", "m")
+        self.parameter("x0", 0.0, "initial position along the wave propagation direction", "m")
+        self.parameter("z0", -50.0, "initial height (surface 0, bottom -H)", "m")
+        self.parameter("v0", 0.0, f"initial horizontal velocity{v0_note}", "m/s")
+        self.input("fx", 0.0, "horizontal water velocity at the drifter", "m/s")
+        self.input("fz", 0.0, "vertical water velocity at the drifter, positive up", "m/s")
+        self.input("u", 0.0, "commanded vertical speed through the water, positive up", "m/s")
+        self.output("x", "position along the wave propagation direction", "m")
+        self.output("z", "height (surface 0, bottom -H)", "m")
+        self.output("v", "horizontal velocity", "m/s")
+        self.output("a", "horizontal acceleration", "m/s2")
+
     def _declare(self, var):
         self.register_variable(var)
         if isinstance(var, Real):

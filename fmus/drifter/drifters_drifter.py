@@ -11,17 +11,7 @@ class Drifter(fmu_base.Slave):
         self.parameter("model", physics.LAGRANGIAN, "0 = Lagrangian (3), 1 = linear drag (2)",
                        kind="integer")
         self.parameter("cd_over_m", 0.0, "drag parameter over mass (drag model)", "1/s")
-        self.parameter("H", 100.0, "water depth", "m")
-        self.parameter("x0", 0.0, "initial position along the wave propagation direction", "m")
-        self.parameter("z0", -50.0, "initial height (surface 0, bottom -H)", "m")
-        self.parameter("v0", 0.0, "initial horizontal velocity (drag model)", "m/s")
-        self.input("fx", 0.0, "horizontal water velocity at the drifter", "m/s")
-        self.input("fz", 0.0, "vertical water velocity at the drifter, positive up", "m/s")
-        self.input("u", 0.0, "commanded vertical speed through the water, positive up", "m/s")
-        self.output("x", "position along the wave propagation direction", "m")
-        self.output("z", "height (surface 0, bottom -H)", "m")
-        self.output("v", "horizontal velocity", "m/s")
-        self.output("a", "horizontal acceleration", "m/s2")
+        self.vehicle_signals(" (drag model)")
         self._vs = 0.0          # velocity state (drag model)
         self._fx_held = None    # the flow held over the last step (Lagrangian a)
         self._last_dt = 0.0

@@ -9,17 +9,7 @@ class QuadraticDrifter(fmu_base.Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.parameter("cq_over_m", 40.0, "quadratic drag coefficient over mass", "1/m")
-        self.parameter("H", 100.0, "water depth", "m")
-        self.parameter("x0", 0.0, "initial position along the wave propagation direction", "m")
-        self.parameter("z0", -50.0, "initial height (surface 0, bottom -H)", "m")
-        self.parameter("v0", 0.0, "initial horizontal velocity", "m/s")
-        self.input("fx", 0.0, "horizontal water velocity at the drifter", "m/s")
-        self.input("fz", 0.0, "vertical water velocity at the drifter, positive up", "m/s")
-        self.input("u", 0.0, "commanded vertical speed through the water, positive up", "m/s")
-        self.output("x", "position along the wave propagation direction", "m")
-        self.output("z", "height (surface 0, bottom -H)", "m")
-        self.output("v", "horizontal velocity", "m/s")
-        self.output("a", "horizontal acceleration", "m/s2")
+        self.vehicle_signals()
         self.start()
         self.refresh()
 

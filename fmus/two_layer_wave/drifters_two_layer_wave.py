@@ -14,10 +14,7 @@ class TwoLayerWave(fmu_base.Slave):
         self.parameter("k", 0.12566370614359174, "horizontal wavenumber", "rad/m")
         self.parameter("omega", 0.12566370614359174, "wave frequency", "rad/s")
         self.parameter("phi", 0.0, "initial phase", "rad")
-        self.input("x", 0.0, "probe position along the wave propagation direction", "m")
-        self.input("z", -50.0, "probe height (surface 0, bottom -H)", "m")
-        self.output("fx", "horizontal water velocity at (x, z, t)", "m/s")
-        self.output("fz", "vertical water velocity at (x, z, t), positive up", "m/s")
+        self.ocean_probe_signals()
         self.refresh()
 
     def refresh(self):
