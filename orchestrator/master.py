@@ -4,15 +4,21 @@ Knows FMI, not oceans: it loads FMUs, instantiates a ``System``'s instances, res
 variable to a slot of one value buffer once, and then runs the system's schedule.  The hot loop
 makes one ctypes call per (instance, phase) on preallocated arrays, copies connected values with
 one numpy gather per ``set`` phase, and does no dict lookup or object creation.
+
+Each FMU file is extracted and its shared library loaded once, for all its instances: fmpy's
+``FMU2Slave.__init__`` would ``dlopen`` the library and rebuild its ~60 ctypes prototypes (with
+``inspect``) per instance; here the first instance of an FMU is made by fmpy and the others share
+its library handle and prototypes, and the library is closed once, when the run ends.
 """
 from __future__ import annotations
 
 import ctypes
+import functools
 import math
 import shutil
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -38,12 +44,57 @@ class Fault(MasterError):
         self.instance, self.t = instance, t
 
 
+def _this_platform_only(member: str) -> bool:
+    """Extract filter: skip other platforms' binaries (never loaded here; a third of our FMUs)."""
+    from fmpy import platform
+
+    return not member.startswith("binaries/") or member.startswith(f"binaries/{platform}/")
+
+
+@functools.lru_cache(maxsize=None)
+def _slave_class():
+    """fmpy's FMU2Slave, minus the dlclose in freeInstance (the image closes the library once),
+    and with the ctypes prototypes of a library's FMI functions worked out once per process."""
+    from fmpy.fmi2 import FMU2Slave
+
+    prototypes = {}  # FMI function name -> (argtypes, restype, argnames), as fmpy sets them
+
+    class FMU2SharedSlave(FMU2Slave):  # fmpy picks the API prefix from a class name "FMU2..."
+        def _loadFunctions(self):
+            # fmpy derives each prototype from its Python wrapper's signature with inspect
+            # (~2 ms per library); the result is the same for every library, so copy it
+            if not prototypes:
+                super()._loadFunctions()
+                prototypes.update({name: (f.argtypes, f.restype, getattr(f, "argnames", None))
+                                   for name, f in self._functions.items()})
+                return
+            for name, (argtypes, restype, argnames) in prototypes.items():
+                f = getattr(self.dll, name)
+                f.argtypes, f.restype, f.argnames = argtypes, restype, argnames
+                self._functions[name] = f
+
+        def freeInstance(self):
+            self.fmi2FreeInstance(self.component)
+
+        @classmethod
+        def sharing(cls, first: "FMU2SharedSlave", instance_name: str) -> "FMU2SharedSlave":
+            """Another instance of first's FMU on first's library handle and ctypes functions."""
+            slave = cls.__new__(cls)
+            slave.__dict__.update(first.__dict__)
+            slave.instanceName, slave.component, slave.callbacks = instance_name, None, None
+            return slave
+
+    return FMU2SharedSlave
+
+
 @dataclass
 class FMUImage:
-    """One FMU file, extracted once; every instance of it shares the extraction."""
+    """One FMU file, extracted once, its library loaded once; every instance of it shares both."""
     path: Path
     model_description: object
     unzipdir: str
+    first: object = None  # the first FMU2SharedSlave made: owns the loaded library
+    instances: list = field(default_factory=list)
 
     @classmethod
     def open(cls, path: Path) -> "FMUImage":
@@ -58,13 +109,29 @@ class FMUImage:
             raise InterfaceError(f"{path}: invalid modelDescription: {exc}") from None
         if md.coSimulation is None:
             raise InterfaceError(f"{path}: no co-simulation interface")
-        return cls(path, md, extract(str(path)))
+        return cls(path, md, extract(str(path), include=_this_platform_only))
 
-    @property
+    @functools.cached_property
     def variables(self) -> dict:
         return {v.name: v for v in self.model_description.modelVariables}
 
+    def new_slave(self, name: str):
+        cls = _slave_class()
+        if self.first is not None:
+            return cls.sharing(self.first, name)
+        md = self.model_description
+        self.first = cls(guid=md.guid, unzipDirectory=self.unzipdir,
+                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        return self.first
+
     def close(self) -> None:
+        """Close the library once (unless an instance failed: it was never freed) and the folder."""
+        if self.first is not None and not any(i.failed for i in self.instances):
+            try:
+                self.first.freeLibrary()
+            except Exception:
+                pass
+        self.first = None
         shutil.rmtree(self.unzipdir, ignore_errors=True)
 
 
@@ -72,14 +139,10 @@ class _Instance:
     """An instantiated slave and its raw ctypes entry points."""
 
     def __init__(self, name: str, image: FMUImage):
-        from fmpy.fmi2 import FMU2Slave
-
-        md = image.model_description
         self.name = name
         self.image = image
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=image.unzipdir,
-                               modelIdentifier=md.coSimulation.modelIdentifier,
-                               instanceName=name)
+        self.slave = image.new_slave(name)
+        image.instances.append(self)
         self.alive = False  # instantiated and not failed: safe to call
         self.failed = False  # returned Error/Fatal (or raised): never call again
         f = self.slave._functions
