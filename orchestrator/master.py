@@ -2,13 +2,17 @@
 
 Knows FMI, not oceans: it loads FMUs, instantiates a ``System``'s instances, resolves every
 variable to a slot of one value buffer once, and then runs the system's schedule.  The hot loop
-makes one ctypes call per (instance, phase) on preallocated arrays, copies connected values with
-one numpy gather per ``set`` phase, and does no dict lookup or object creation.
+makes one ctypes call per (instance, phase) with every argument prebuilt as a ctypes object,
+copies connected values with one numpy gather per ``set`` phase, and does no dict lookup or object
+creation.
 
 Each FMU file is extracted and its shared library loaded once, for all its instances: fmpy's
 ``FMU2Slave.__init__`` would ``dlopen`` the library and rebuild its ~60 ctypes prototypes (with
 ``inspect``) per instance; here the first instance of an FMU is made by fmpy and the others share
-its library handle and prototypes, and the library is closed once, when the run ends.
+its library handle and prototypes, and the library is closed once, when the run ends.  The hot
+loop calls the FMI functions through a ``ctypes.PyDLL`` view of the same handle, without
+``argtypes``: no per-argument conversion, and the GIL stays held (our slaves are Python, so the
+pythonfmu wrapper would take it straight back).
 """
 from __future__ import annotations
 
@@ -94,6 +98,7 @@ class FMUImage:
     model_description: object
     unzipdir: str
     first: object = None  # the first FMU2SharedSlave made: owns the loaded library
+    raw: object = None  # ctypes.PyDLL on the same handle: the hot loop's FMI functions
     instances: list = field(default_factory=list)
 
     @classmethod
@@ -122,6 +127,7 @@ class FMUImage:
         md = self.model_description
         self.first = cls(guid=md.guid, unzipDirectory=self.unzipdir,
                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        self.raw = ctypes.PyDLL(self.first.dll._name, handle=self.first.dll._handle)
         return self.first
 
     def close(self) -> None:
@@ -131,7 +137,7 @@ class FMUImage:
                 self.first.freeLibrary()
             except Exception:
                 pass
-        self.first = None
+        self.first = self.raw = None
         shutil.rmtree(self.unzipdir, ignore_errors=True)
 
 
@@ -145,12 +151,14 @@ class _Instance:
         image.instances.append(self)
         self.alive = False  # instantiated and not failed: safe to call
         self.failed = False  # returned Error/Fatal (or raised): never call again
-        f = self.slave._functions
-        self.set_real, self.get_real = f["fmi2SetReal"], f["fmi2GetReal"]
-        self.do_step = f["fmi2DoStep"]
+        raw = image.raw
+        self.set_real, self.get_real = raw.fmi2SetReal, raw.fmi2GetReal
+        self.do_step = raw.fmi2DoStep
+        self.component = None  # ctypes.c_void_p once instantiated
 
     def instantiate(self) -> None:
         self.slave.instantiate()
+        self.component = ctypes.c_void_p(self.slave.component)
         self.alive = True
 
 
@@ -216,15 +224,26 @@ class Master:
         self._guard(live, "exitInitializationMode", s.exitInitializationMode)
 
     def _resolve(self) -> None:
-        """Give every variable used a slot in one buffer; turn phases into ready-made ctypes calls."""
+        """Give every variable used a slot in one buffer; turn phases into ready-made ctypes calls.
+
+        A compiled phase is ``(gather, calls, stepping, who)``: ``gather`` is the ``(dst, src)``
+        index pair that feeds a ``set`` phase its connected values (``buf[dst] = buf[src]``, None
+        when no call of the phase needs it: a set whose inputs are one contiguous run of another
+        instance's outputs points straight at those, like the ocean's x, z at the vehicle's
+        x, z; and for get and step phases); ``calls`` is a tuple of ``(function, arguments)`` whose arguments are
+        all ctypes objects built here (component pointer, value references, their count and a
+        pointer into the buffer; a ``step`` passes ``self._t``, a c_double the loop sets once per
+        step, the step size and fmi2True); ``who`` names each call's instance for faults.
+        """
         slots: dict[tuple[str, str], int] = {}
 
         def slot(instance: str, var: str) -> int:
             return slots.setdefault((instance, var), len(slots))
 
         # variables of one call must be contiguous: allocate them call by call
+        phases = self.system.prologue + self.system.schedule
         calls_by_phase = []
-        for phase in self.system.prologue + self.system.schedule:
+        for phase in phases:
             calls_by_phase.append([(inst, tuple(slot(inst, v) for v in vs))
                                    for inst, vs in phase.calls])
         for conn in self.system.connections:
@@ -236,29 +255,43 @@ class Master:
         base = self.buffer.ctypes.data
         feeds = {c.dst: c.src for c in self.system.connections}
         self._slots = slots
+        self._t = ctypes.c_double(0.0)  # the doStep communication point, set once per step
+        self._h = ctypes.c_double(0.0)  # the step size, set by run()
+        no_set_prior = ctypes.c_int(1)  # fmi2True: we never roll back
         compiled = []
-        for phase, calls in zip(self.system.prologue + self.system.schedule, calls_by_phase):
-            entries, dst, src = [], [], []
+        for phase, calls in zip(phases, calls_by_phase):
+            entries, who, dst, src = [], [], [], []
             for (inst_name, var_names), (_, idx) in zip(phase.calls, calls):
                 live = self.instances[inst_name]
                 if phase.kind == "step":
-                    entries.append((live, live.do_step, live.slave.component))
+                    entries.append((live.do_step, (live.component, self._t, self._h, no_set_prior)))
+                    who.append((live, "doStep"))
                     continue
                 if list(idx) != list(range(idx[0], idx[0] + len(idx))):
                     raise MasterError(f"internal: {inst_name} variables not contiguous")
                 variables = live.image.variables
                 vrs = (ctypes.c_uint * len(var_names))(
                     *[self._value_reference(live, variables, v) for v in var_names])
-                ptr = ctypes.cast(base + 8 * idx[0], ctypes.POINTER(ctypes.c_double))
-                fn = live.set_real if phase.kind == "set" else live.get_real
-                entries.append((live, fn, live.slave.component, vrs, len(var_names), ptr))
+                first = idx[0]
                 if phase.kind == "set":
-                    for v, i in zip(var_names, idx):
-                        if (inst_name, v) in feeds:
-                            dst.append(i)
-                            src.append(slots[feeds[(inst_name, v)]])
-            compiled.append((phase.kind, entries, np.array(dst, dtype=np.intp),
-                             np.array(src, dtype=np.intp)))
+                    sources = [slots.get(feeds.get((inst_name, v))) for v in var_names]
+                    if None not in sources and sources == list(range(sources[0],
+                                                                     sources[0] + len(sources))):
+                        # fed by one contiguous run of outputs, in order: pass those slots
+                        # themselves (a set phase writes no slot, so they hold the values
+                        # a gather would copy)
+                        first = sources[0]
+                    else:
+                        for v, i in zip(var_names, idx):
+                            if (inst_name, v) in feeds:
+                                dst.append(i)
+                                src.append(slots[feeds[(inst_name, v)]])
+                ptr = ctypes.cast(base + 8 * first, ctypes.POINTER(ctypes.c_double))
+                fn = live.set_real if phase.kind == "set" else live.get_real
+                entries.append((fn, (live.component, vrs, ctypes.c_size_t(len(var_names)), ptr)))
+                who.append((live, "fmi2SetReal" if phase.kind == "set" else "fmi2GetReal"))
+            gather = (np.array(dst, dtype=np.intp), np.array(src, dtype=np.intp)) if dst else None
+            compiled.append((gather, tuple(entries), phase.kind == "step", tuple(who)))
         n_pro = len(self.system.prologue)
         self._prologue, self._schedule = compiled[:n_pro], compiled[n_pro:]
         self.record_slots = {sig: np.array([slots[k] for k in keys], dtype=np.intp)
@@ -277,23 +310,36 @@ class Master:
         return Fault(f"{live.name}: {what} returned {STATUS_NAMES.get(status, status)} at "
                      f"t={t:g} s", live.name, t)
 
-    def _run_phases(self, phases, t: float, h: float) -> None:
+    def _run_phases(self, phases, t: float) -> None:
+        """Run compiled phases at communication point t (``self._t`` already holds t)."""
         buf = self.buffer
-        for kind, entries, dst, src in phases:
-            if kind == "step":
-                for live, fn, comp in entries:
-                    status = fn(comp, t, h, 1)
+        for gather, calls, stepping, who in phases:
+            if gather is not None:
+                buf[gather[0]] = buf[gather[1]]
+            try:
+                for fn, args in calls:
+                    status = fn(*args)
                     if status > 1:
-                        raise self._fault(live, "doStep", status, t)
-                self.steps_done += len(entries)
-                continue
-            if dst.size:
-                buf[dst] = buf[src]
-            for live, fn, comp, vrs, n, ptr in entries:
-                status = fn(comp, vrs, n, ptr)
-                if status > 1:
-                    raise self._fault(live, "fmi2SetReal" if kind == "set" else "fmi2GetReal",
-                                      status, t)
+                        break
+                else:
+                    if stepping:
+                        self.steps_done += len(calls)
+                    continue
+                exc = None
+            except Exception as error:  # the slave's Python error, surfaced by PyDLL
+                exc = error
+            self._raise_failed(calls, who, args, stepping, t, status if exc is None else None, exc)
+
+    def _raise_failed(self, calls, who, args, stepping, t, status, exc) -> None:
+        """The call made with ``args`` failed: count the steps before it, mark it, raise its Fault."""
+        index = next(k for k, (_, a) in enumerate(calls) if a is args)
+        live, what = who[index]
+        if stepping:
+            self.steps_done += index
+        if exc is not None:
+            live.failed = True
+            raise Fault(f"{live.name}: {what} failed at t={t:g} s: {exc}", live.name, t) from None
+        raise self._fault(live, what, status, t)
 
     def _check_finite(self, t: float) -> None:
         if not math.isfinite(float(self.buffer.sum())):
@@ -306,21 +352,25 @@ class Master:
 
         Raises Fault on a failed call or a non-finite value; everything recorded before stays.
         """
-        self._run_phases(self._prologue, 0.0, step)
+        tc = self._t
+        self._h.value = step
+        tc.value = 0.0
+        self._run_phases(self._prologue, 0.0)
         before = self._schedule[: self.system.record_after + 1]
         after = self._schedule[self.system.record_after + 1:]
         record = self.record_slots
         buf = self.buffer
-        run_before, run_after, check = self._run_phases, self._run_phases, self._check_finite
+        run_phases, check = self._run_phases, self._check_finite
         for n in range(n_steps + 1):
             t = n * step
-            run_before(before, t, step)
+            tc.value = t
+            run_phases(before, t)
             if n % record_every == 0 or n == n_steps:
                 check(t)
                 on_record(t, {sig: buf[idx] for sig, idx in record.items()})
             if n == n_steps:
                 break
-            run_after(after, t, step)
+            run_phases(after, t)
             if on_progress is not None:
                 on_progress(n + 1)
 

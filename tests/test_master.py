@@ -1,0 +1,99 @@
+"""The master's mechanics: one library per FMU, faults, and many instances of one FMU."""
+import sys
+
+import pytest
+
+from orchestrator import mission, system
+from orchestrator.master import Fault, Master
+from orchestrator.results import SIGNALS
+
+from test_fig2_mission import FIG2
+
+
+def short(n_steps=20):
+    m = mission.load(FIG2, [f"simulation.stop_time={n_steps * 0.1}",
+                            "simulation.record_interval=0.5"])
+    return m, system.build(m)
+
+
+def test_instances_of_one_fmu_share_its_library_and_it_is_closed_once(fmus):
+    m, s = short()
+    master = Master(s, fmus)
+    path_before = list(sys.path)
+    try:
+        master.setup(0.0, 2.0)
+        images = list(master.images.values())
+        for image in images:
+            lives = [live for live in master.instances.values() if live.image is image]
+            assert len(lives) == len(m.drifters)
+            assert len({id(live.slave.dll) for live in lives}) == 1
+            assert len({id(live.slave._functions) for live in lives}) == 1
+            assert len({live.slave.component for live in lives}) == len(lives)
+        # pythonfmu's sys.path growth is folded back to one entry per FMU
+        assert len(sys.path) <= len(path_before) + len(fmus)
+        master.run(0.1, 20, 5, lambda t, v: None)
+    finally:
+        master.close()
+    assert all(image.first is None and image.raw is None for image in images)
+
+
+def test_a_failing_call_faults_keeps_the_records_and_is_never_called_again(fmus):
+    _, s = short(40)
+    master = Master(s, fmus)
+    rows = []
+    try:
+        master.setup(0.0, 4.0)
+        # swap the third controller's set (phase 5) for one that fails at t = 1 s
+        gather, calls, stepping, who = master._schedule[4]
+        fn, args = calls[2]
+        target = who[2][0]
+
+        def fails_late(*a):
+            return 3 if master._t.value >= 1.0 else fn(*a)
+
+        master._schedule[4] = (gather, calls[:2] + ((fails_late, args),) + calls[3:], stepping, who)
+        with pytest.raises(Fault) as info:
+            master.run(0.1, 40, 5, lambda t, v: rows.append(t))
+        assert info.value.instance == target.name and info.value.t == pytest.approx(1.0)
+        assert "fmi2SetReal returned fmi2Error" in str(info.value)
+        assert rows == pytest.approx([0.0, 0.5])
+        assert target.failed
+    finally:
+        master.close()  # must not terminate or free the failed instance
+
+
+def test_an_exception_from_a_call_is_a_fault(fmus):
+    _, s = short()
+    master = Master(s, fmus)
+    try:
+        master.setup(0.0, 2.0)
+        gather, calls, stepping, who = master._schedule[7]  # vehicles' doStep
+        assert stepping
+
+        def raises(*a):
+            raise RuntimeError("boom")
+
+        master._schedule[7] = (gather, calls[:1] + ((raises, calls[1][1]),) + calls[2:],
+                               stepping, who)
+        with pytest.raises(Fault, match="doStep failed at t=0 s: boom"):
+            master.run(0.1, 20, 5, lambda t, v: None)
+        assert who[1][0].failed and master.steps_done == 1
+    finally:
+        master.close()
+
+
+def test_many_instances_of_one_fmu(fmus):
+    """pythonfmu re-runs the slave script at each instantiation; 3 x 40 must all work."""
+    m = mission.load(FIG2, ["simulation.stop_time=1"])
+    drifters = tuple(mission.Start(x=20.0 * i, z=-95.0 if i % 2 == 0 else -5.0) for i in range(40))
+    m = mission.Mission(m.wave, m.drifter, m.controller, m.simulation, drifters, "forty")
+    master = Master(system.build(m), fmus)
+    got = []
+    try:
+        master.setup(0.0, 1.0)
+        master.run(0.1, 10, 10, lambda t, v: got.append((t, v)))
+    finally:
+        master.close()
+    assert [t for t, _ in got] == [0.0, 1.0]
+    assert set(got[-1][1]) == set(SIGNALS) and got[-1][1]["x"].shape == (40,)
+    assert master.steps_done == 3 * 40 * 10
