@@ -1,9 +1,14 @@
 """What the three pythonfmu slaves share: declaring variables with units, fast get/set, refresh.
 
 Bundled into every FMU next to its script (stdlib + pythonfmu only).  A slave's variables are plain
-attributes; its outputs are a pure function of parameters, inputs, time and internal state, and
-``refresh()`` recomputes them whenever one of those changes (after a set, after a step, after
-initialisation), so a get after a set sees the new inputs (direct feedthrough).
+instance attributes (never properties: ``set_real``/``get_real`` go through ``__dict__``); its
+outputs are a pure function of parameters, inputs, time and internal state.  ``refresh()``
+recomputes them, lazily: a set, a step or the end of initialisation only marks them stale, and the
+next get of a derived output runs ``refresh()`` once, so a get after a set still sees the new inputs
+(direct feedthrough) and gives the same numbers as refreshing eagerly after every change, without
+paying for refreshes nobody reads (a master sets before it gets, and steps before it sets again).
+Outputs declared with ``derived=False`` are state that ``start()``/``advance()`` write directly;
+reading them never triggers a refresh.
 """
 from __future__ import annotations
 
@@ -39,7 +44,9 @@ class Slave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._reals: dict[int, str] = {}
+        self._derived: set[int] = set()  # value references of outputs refresh() computes
         self._time = 0.0
+        self._stale = True  # outputs not yet recomputed for the current inputs, time and state
 
     # -- declaring -----------------------------------------------------------------------------
     def parameter(self, name, start, description, unit=None, kind="real"):
@@ -56,11 +63,14 @@ class Slave(Fmi2Slave):
                                variability=Fmi2Variability.continuous,
                                description=description, unit=unit))
 
-    def output(self, name, description, unit):
+    def output(self, name, description, unit, derived=True):
         setattr(self, name, 0.0)
-        self._declare(UnitReal(name, causality=Fmi2Causality.output,
-                               variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact,
-                               description=description, unit=unit))
+        var = UnitReal(name, causality=Fmi2Causality.output,
+                       variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact,
+                       description=description, unit=unit)
+        self._declare(var)
+        if derived:
+            self._derived.add(var.value_reference)
 
     def _declare(self, var):
         self.register_variable(var)
@@ -76,33 +86,38 @@ class Slave(Fmi2Slave):
 
     def exit_initialization_mode(self):
         self.start()
-        self.refresh()
+        self._stale = True
 
     def start(self) -> None:
         """Take the parameters: called once when initialisation ends."""
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self._time = start_time
+        self._stale = True
 
     def do_step(self, current_time, step_size):
         try:
             self.advance(current_time, step_size)
-            self._time = current_time + step_size
-            self.refresh()
         except Exception as exc:  # an exception here would be fmi2Fatal: report Error instead
             self.log(f"{self.instance_name}: step at t={current_time}: {exc!r}")
             return False
+        self._time = current_time + step_size
+        self._stale = True
         return True
 
     def set_real(self, vrs, values):
-        names = self._reals
+        # a value reference that is not a Real raises KeyError -> fmi2Error
+        attributes, names = self.__dict__, self._reals
         for vr, value in zip(vrs, values):
-            setattr(self, names[vr], value)
-        self.refresh()
+            attributes[names[vr]] = value
+        self._stale = True
 
     def get_real(self, vrs):
-        names = self._reals
-        return [getattr(self, names[vr]) for vr in vrs]
+        if self._stale and not self._derived.isdisjoint(vrs):
+            self.refresh()
+            self._stale = False
+        attributes, names = self.__dict__, self._reals
+        return [attributes[names[vr]] for vr in vrs]
 
     # -- description -----------------------------------------------------------------------------
     def to_xml(self, model_options=dict()):

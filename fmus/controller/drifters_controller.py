@@ -35,7 +35,6 @@ class Controller(fmu_base.Slave):
         self.output("u", "vertical speed command through the water: -fz + sat_M(law (12))", "m/s")
         self.output("w", "virtual control: the transformed depth d = cos(pi z/H) to track", "1")
         self.output("e", "tracking error d - w", "1")
-        self.refresh()
 
     def refresh(self):
         self.u, self.w, self.e = physics.controller_outputs(

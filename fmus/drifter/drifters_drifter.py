@@ -18,15 +18,14 @@ class Drifter(fmu_base.Slave):
         self.input("fx", 0.0, "horizontal water velocity at the drifter", "m/s")
         self.input("fz", 0.0, "vertical water velocity at the drifter, positive up", "m/s")
         self.input("u", 0.0, "commanded vertical speed through the water, positive up", "m/s")
-        self.output("x", "position along the wave propagation direction", "m")
-        self.output("z", "height (surface 0, bottom -H)", "m")
+        self.output("x", "position along the wave propagation direction", "m", derived=False)
+        self.output("z", "height (surface 0, bottom -H)", "m", derived=False)
         self.output("v", "horizontal velocity", "m/s")
         self.output("a", "horizontal acceleration", "m/s2")
         self._vs = 0.0          # velocity state (drag model)
         self._fx_held = None    # the flow held over the last step (Lagrangian a)
         self._last_dt = 0.0
         self.start()
-        self.refresh()
 
     def start(self):
         self.x, self.z, self._vs = self.x0, min(max(self.z0, -self.H), 0.0), self.v0

@@ -17,7 +17,6 @@ class WaveField(fmu_base.Slave):
         self.input("z", -50.0, "probe height (surface 0, bottom -H)", "m")
         self.output("fx", "horizontal water velocity at (x, z, t)", "m/s")
         self.output("fz", "vertical water velocity at (x, z, t), positive up", "m/s")
-        self.refresh()
 
     def refresh(self):
         self.fx, self.fz = physics.flow(self.x, self.z, self._time,
