@@ -6,7 +6,8 @@ d = cos(pi z / H) (d = 1 at the surface, 0 at mid-depth, -1 at the bottom).
 This is the one place the physics lives.  The FMUs bundle a copy of this file (as the module
 ``drifters_physics``), the master's reference model imports it directly.  It depends on the standard
 library and numpy only, and every function takes Python floats (fast path, ``math``) or numpy arrays
-(vectorised path, used by the reference) alike.
+(vectorised path, used by the reference) alike -- except the ``*_scalar`` functions at the end:
+float-only copies, bit-for-bit equal, of the three the FMUs call at every step.
 """
 from __future__ import annotations
 
@@ -184,6 +185,66 @@ def controller_outputs(model, A, C, M, H, alpha, k, omega, phi, cd_over_m, t,
     w, w_dot = virtual_law(A, s, s_dot, wave_phase(x, t, k, omega, phi), k * v - omega)
     d = transformed_depth(z, H)
     return -fz + depth_law(d, w, w_dot, C, M, H), w, d - w
+
+
+# --- float-only fast paths, run inside the FMUs at every refresh and step -------------------------
+# Each is its generic function above with the calls inlined and ``math`` bound once: the same
+# operations in the same order on Python floats, so the results are bit-for-bit identical
+# (tests/test_physics.py checks that on random and edge-case inputs).  The generic functions stay
+# the definition; change both together.
+
+def flow_scalar(x, z, t, H, alpha, k, omega, phi, _sin=math.sin, _cos=math.cos, _pi=math.pi):
+    """flow() for floats."""
+    th = k * x - omega * t + phi
+    q = _pi / H * z
+    return alpha * _pi / H * _cos(q) * _sin(th), -alpha * k * _sin(q) * _cos(th)
+
+
+def drifter_step_scalar(model, x, z, v, fx, fz, u, dt, H, cd_over_m, _exp=math.exp):
+    """drifter_step() for floats."""
+    if model == DRAG:
+        decay = _exp(-cd_over_m * dt)
+        x_new = x + fx * dt + (v - fx) * (1.0 - decay) / cd_over_m
+        v_new = fx + (v - fx) * decay
+    else:
+        x_new = x + fx * dt
+        v_new = fx
+    z_new = z + (fz + u) * dt
+    lo = -H
+    z_new = lo if z_new < lo else 0.0 if z_new > 0.0 else z_new  # _Scalar.clip(z, -H, 0)
+    return x_new, z_new, v_new
+
+
+def controller_outputs_scalar(model, A, C, M, H, alpha, k, omega, phi, cd_over_m, t,
+                              x, z, v, a, fz, xl, vl, al, xr, vr, ar, has_left, has_right,
+                              _sin=math.sin, _cos=math.cos, _tanh=math.tanh, _sqrt=math.sqrt,
+                              _pi=math.pi):
+    """controller_outputs() for floats (has_left/has_right as 0.0 / 1.0)."""
+    if model == DRAG:  # agreement_signal, law (14)
+        c = cd_over_m
+        own, left, right = c * x + v, c * xl + vl, c * xr + vr
+        s = has_left * (own - left) + has_right * (own - right)
+        own, left, right = c * v + a, c * vl + al, c * vr + ar
+        s_dot = has_left * (own - left) + has_right * (own - right)
+    else:  # law (9)
+        s = has_left * (x - xl) + has_right * (x - xr)
+        s_dot = has_left * (v - vl) + has_right * (v - vr)
+    theta = k * x - omega * t + phi  # wave_phase
+    theta_dot = k * v - omega
+    ts, st, ct = _tanh(s), _sin(theta), _cos(theta)  # virtual_law
+    w = -A * ts * st
+    w_dot = -A * ((1.0 - ts * ts) * s_dot * st + ts * ct * theta_dot)
+    d = _cos(_pi * z / H)  # transformed_depth
+    r = 1.0 - d * d  # depth_law: maximum(sqrt(maximum(1 - d^2, 0)), _TINY)
+    root = _sqrt(0.0 if r < 0.0 else r)
+    if root < _TINY:
+        root = _TINY
+    e = d - w
+    sign = (e > 0) * 1.0 - (e < 0) * 1.0  # sgn
+    raw = H / (_pi * root) * (w_dot - C * sign)
+    lo = -M
+    raw = lo if raw < lo else M if raw > M else raw  # sat
+    return -fz + raw, w, d - w
 
 
 # --- gain conditions of Theorems 5.4 and 6.4 ----------------------------------------------------

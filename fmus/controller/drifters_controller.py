@@ -37,7 +37,7 @@ class Controller(fmu_base.Slave):
         self.output("e", "tracking error d - w", "1")
 
     def refresh(self):
-        self.u, self.w, self.e = physics.controller_outputs(
+        self.u, self.w, self.e = physics.controller_outputs_scalar(
             self.model, self.A, self.C, self.M, self.H, self.alpha, self.k, self.omega, self.phi,
             self.cd_over_m, self._time, self.x, self.z, self.v, self.a, self.fz,
             self.x_left, self.v_left, self.a_left, self.x_right, self.v_right, self.a_right,

@@ -31,7 +31,7 @@ class Drifter(fmu_base.Slave):
         self.x, self.z, self._vs = self.x0, min(max(self.z0, -self.H), 0.0), self.v0
 
     def advance(self, t, dt):
-        self.x, self.z, self._vs = physics.drifter_step(
+        self.x, self.z, self._vs = physics.drifter_step_scalar(
             self.model, self.x, self.z, self._vs, self.fx, self.fz, self.u, dt,
             self.H, self.cd_over_m)
         self._fx_held, self._last_dt = self.fx, dt

@@ -19,5 +19,5 @@ class WaveField(fmu_base.Slave):
         self.output("fz", "vertical water velocity at (x, z, t), positive up", "m/s")
 
     def refresh(self):
-        self.fx, self.fz = physics.flow(self.x, self.z, self._time,
-                                        self.H, self.alpha, self.k, self.omega, self.phi)
+        self.fx, self.fz = physics.flow_scalar(self.x, self.z, self._time,
+                                               self.H, self.alpha, self.k, self.omega, self.phi)
