@@ -38,6 +38,9 @@ class UnitReal(Real):
         return node
 
 
+_SHARED_TABLES: dict = {}  # (class, value references -> names, derived) -> the tables, shared
+
+
 class Slave(Fmi2Slave):
     """Base of the project's slaves: variables by name, batched get/set, outputs kept fresh."""
 
@@ -87,6 +90,10 @@ class Slave(Fmi2Slave):
     def exit_initialization_mode(self):
         self.start()
         self._stale = True
+        # every instance of a class declares the same variables: share one copy of the lookup
+        # tables the hot path reads (fewer distinct cache lines per instance in large fleets)
+        key = (type(self), tuple(self._reals.items()), frozenset(self._derived))
+        self._reals, self._derived = _SHARED_TABLES.setdefault(key, (self._reals, self._derived))
 
     def start(self) -> None:
         """Take the parameters: called once when initialisation ends."""
