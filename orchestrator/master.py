@@ -48,6 +48,42 @@ class Fault(MasterError):
         self.instance, self.t = instance, t
 
 
+@functools.lru_cache(maxsize=None)
+def _schema(fmi_version: str):
+    """The XML schema fmpy validates a modelDescription of this FMI version against, parsed once
+    (fmpy's read_model_description(validate=True) parses it at every call, ~1 ms)."""
+    import os
+
+    import fmpy.model_description
+    from lxml import etree
+
+    here = os.path.dirname(fmpy.model_description.__file__)
+    name = {"1.0": ("fmi1", "fmiModelDescription.xsd"), "2.0": ("fmi2", "fmi2ModelDescription.xsd")}
+    return etree.XMLSchema(file=os.path.join(here, "schema",
+                                             *name.get(fmi_version, ("fmi3", "fmi3ModelDescription.xsd"))))
+
+
+def _read_model_description(path: Path):
+    """fmpy's read_model_description(path, validate=True): the same schema and semantic checks."""
+    import zipfile
+
+    from fmpy import validation
+    from fmpy.model_description import ValidationError, read_model_description
+    from lxml import etree
+
+    md = read_model_description(str(path), validate=False)
+    schema = _schema(md.fmiVersion)
+    with zipfile.ZipFile(path) as zf, zf.open("modelDescription.xml") as xml:
+        root = etree.parse(xml).getroot()
+    if not schema.validate(root):
+        raise ValidationError([f"{e.level_name} (line {e.line}, column {e.column}): {e.message}"
+                               for e in schema.error_log])
+    problems = validation.validate_model_description(md)
+    if problems:
+        raise ValidationError(problems)
+    return md
+
+
 def _this_platform_only(member: str) -> bool:
     """Extract filter: skip other platforms' binaries (never loaded here; a third of our FMUs)."""
     from fmpy import platform
@@ -103,13 +139,13 @@ class FMUImage:
 
     @classmethod
     def open(cls, path: Path) -> "FMUImage":
-        from fmpy import extract, read_model_description
+        from fmpy import extract
 
         path = Path(path)
         if not path.exists():
             raise InterfaceError(f"{path}: no such FMU (run `drifters build`)")
         try:
-            md = read_model_description(str(path), validate=True)
+            md = _read_model_description(path)
         except Exception as exc:  # fmpy raises plain Exceptions for invalid descriptions
             raise InterfaceError(f"{path}: invalid modelDescription: {exc}") from None
         if md.coSimulation is None:
