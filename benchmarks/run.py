@@ -106,7 +106,11 @@ def floor_fig2(m, fmus) -> dict:
     """(b) One instance of each FMU; per communication step set its inputs, doStep, get its outputs.
 
     The calls are fmpy's ctypes function objects (argtypes as fmpy declares them) on preallocated
-    arrays: the least any master must pay per FMU step for these slaves.
+    arrays: the least a master calling them that way pays per FMU step for these slaves.  Then
+    the same loop again on the same instances the way our master calls (``pydll``: a ctypes.PyDLL
+    view of the library, no argtypes, every argument a prebuilt ctypes object): the least our
+    calling convention pays, with 3 calls per instance where Fig. 2 needs 11 per drifter (the
+    vehicle has a feedthrough get and a second set).
     """
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
@@ -138,15 +142,27 @@ def floor_fig2(m, fmus) -> dict:
             bin_ = (ctypes.c_double * len(ins[role]))(*start[role])
             bout = (ctypes.c_double * len(outs[role]))()
             f = s._functions
+            raw = ctypes.PyDLL(s.dll._name, handle=s.dll._handle)
             loop.append((f["fmi2SetReal"], f["fmi2DoStep"], f["fmi2GetReal"], s.component,
-                         vin, len(vin), bin_, vout, len(vout), bout))
+                         vin, len(vin), bin_, vout, len(vout), bout, raw))
         h, n_steps = m.simulation.step, m.simulation.n_steps
         with Clock() as clock:
             for n in range(n_steps):
                 t = n * h
-                for set_real, do_step, get_real, c, vin, nin, bin_, vout, nout, bout in loop:
+                for set_real, do_step, get_real, c, vin, nin, bin_, vout, nout, bout, _ in loop:
                     if set_real(c, vin, nin, bin_) > 1 or do_step(c, t, h, 1) > 1 or \
                             get_real(c, vout, nout, bout) > 1:
+                        raise RuntimeError("floor: an FMI call failed")
+        tc, hc, yes = ctypes.c_double(0.0), ctypes.c_double(h), ctypes.c_int(1)
+        fast = [call for *_, c, vin, nin, bin_, vout, nout, bout, raw in loop for call in [
+            (raw.fmi2SetReal, (ctypes.c_void_p(c), vin, ctypes.c_size_t(nin), bin_)),
+            (raw.fmi2DoStep, (ctypes.c_void_p(c), tc, hc, yes)),
+            (raw.fmi2GetReal, (ctypes.c_void_p(c), vout, ctypes.c_size_t(nout), bout))]]
+        with Clock() as clock_pydll:
+            for n in range(n_steps, 2 * n_steps):
+                tc.value = n * h
+                for fn, args in fast:
+                    if fn(*args) > 1:
                         raise RuntimeError("floor: an FMI call failed")
     finally:
         for s, unzipdir in made:
@@ -156,7 +172,7 @@ def floor_fig2(m, fmus) -> dict:
             finally:
                 shutil.rmtree(unzipdir, ignore_errors=True)
         sys.path[:] = [p for p in dict.fromkeys(sys.path) if p not in path_before] + path_before
-    return clock.per(3 * n_steps)
+    return {**clock.per(3 * n_steps), "pydll": clock_pydll.per(3 * n_steps)}
 
 
 def reference_fig2(m) -> dict:
@@ -169,42 +185,38 @@ def reference_fig2(m) -> dict:
 def ecos_fig2(m, fmus) -> dict | None:
     """(d) HOOK for ecos (ecospy) on an SSP export of the Fig. 2 system -- not measured yet.
 
-    ``orchestrator.ssp`` is being written by another developer.  Until it exists this returns
-    None (the caller records the note).  Expected once it lands: ``ssp.export(mission, fmus,
-    path)`` writes an .ssp archive of the same instances and connections; then ecos steps it here
-    and the figure is its stepping wall time / doStep calls, like ours.
+    ``orchestrator.ssp`` is being written by another developer.  Until it exists in this
+    checkout this returns None and leaves the reason in ``ecos_fig2.note`` (so does any failure
+    below: the hook never breaks the rest of the suite).  Expected API, as drafted on main:
+    ``ssp.export(mission, directory, fmus) -> path of the .ssp``; ecos then steps that archive
+    here and the figure is its stepping wall time / doStep calls, like ours.
     """
     try:
-        from orchestrator import ssp  # noqa: F401
+        from orchestrator import ssp
     except ImportError:
+        ssp = None
+    # the venv's editable install can resolve orchestrator.ssp to another checkout: not ours
+    if ssp is None or ROOT not in pathlib.Path(ssp.__file__).resolve().parents:
         ecos_fig2.note = "not measured: orchestrator.ssp does not exist yet (SSP export pending)"
-        return None
-    export = getattr(ssp, "export", None)
-    if export is None:
-        ecos_fig2.note = "not measured: orchestrator.ssp has no export(mission, fmus, path); " \
-                         "adapt benchmarks/run.py:ecos_fig2 to its API"
         return None
     import tempfile
 
-    from ecospy import EcosSimulation
-
     with tempfile.TemporaryDirectory(prefix="drifters_ssp_") as tmp:
-        path = pathlib.Path(tmp) / "fig2.ssp"
         try:
-            export(m, fmus, path)
-            sim = EcosSimulation(step_size=m.simulation.step, ssp_path=str(path))
+            from ecospy import EcosSimulation
+
+            archive = ssp.export(m, tmp, fmus)
+            sim = EcosSimulation(step_size=m.simulation.step, ssp_path=str(archive))
             sim.init()
-            started = time.perf_counter()
-            sim.step(m.simulation.n_steps)
-            wall = time.perf_counter() - started
+            with Clock() as clock:
+                sim.step(m.simulation.n_steps)
             sim.terminate()
             sim.free()
-        except Exception as exc:  # the hook must never break the rest of the suite
+        except Exception as exc:
             ecos_fig2.note = f"not measured: ecos run failed: {exc!r}"
             return None
-    ecos_fig2.note = "ecos via orchestrator.ssp.export"
-    steps = 3 * len(m.drifters) * m.simulation.n_steps
-    return {"us": 1e6 * wall / steps, "steps": steps}
+    ecos_fig2.note = "ecos (ecospy) on orchestrator.ssp.export"
+    return clock.per(3 * len(m.drifters) * m.simulation.n_steps)
 
 
 ecos_fig2.note = ""
@@ -224,7 +236,8 @@ def bench_fig2(fmus, repeats: int) -> dict:
             row["ecos"] = ecos
         rows.append(row)
         print(f"  fig2 repeat {rep + 1}/{repeats}: ours {row['ours']['us']:.2f}, naive "
-              f"{row['naive']['us']:.2f}, floor {row['floor']['us']:.2f}, reference "
+              f"{row['naive']['us']:.2f}, floor {row['floor']['us']:.2f} (pydll "
+              f"{row['floor']['pydll']['us']:.2f}), reference "
               f"{row['reference']['us']:.2f} us per FMU step; set-up "
               f"{row['ours']['setup_ms_per_instance']:.2f} ms per instance (naive "
               f"{row['naive']['setup_ms_per_instance']:.2f}); CPU/wall of ours "
@@ -232,13 +245,16 @@ def bench_fig2(fmus, repeats: int) -> dict:
     med = lambda f: statistics.median(f(r) for r in rows)  # noqa: E731
     out = {
         "fmu_steps": rows[0]["ours"]["steps"],
-        "us_per_fmu_step": {k: med(lambda r, k=k: r[k]["us"])
-                            for k in ("ours", "naive", "floor", "reference")},
-        "cpu_us_per_fmu_step": {k: med(lambda r, k=k: r[k]["us_cpu"])
-                                for k in ("ours", "naive", "floor", "reference")},
+        "us_per_fmu_step": {**{k: med(lambda r, k=k: r[k]["us"])
+                               for k in ("ours", "naive", "floor", "reference")},
+                            "floor_pydll": med(lambda r: r["floor"]["pydll"]["us"])},
+        "cpu_us_per_fmu_step": {**{k: med(lambda r, k=k: r[k]["us_cpu"])
+                                   for k in ("ours", "naive", "floor", "reference")},
+                                "floor_pydll": med(lambda r: r["floor"]["pydll"]["us_cpu"])},
         "ratios": {
             "naive_over_ours": med(lambda r: r["naive"]["us"] / r["ours"]["us"]),
             "ours_over_floor": med(lambda r: r["ours"]["us"] / r["floor"]["us"]),
+            "ours_over_floor_pydll": med(lambda r: r["ours"]["us"] / r["floor"]["pydll"]["us"]),
             "ours_over_reference": med(lambda r: r["ours"]["us"] / r["reference"]["us"]),
         },
         "reference_wall_s": med(lambda r: r["reference"]["wall_s"]),
@@ -379,8 +395,8 @@ def targets(fig2: dict | None, fleet: dict | None) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--fleet-stop", type=float, default=30.0)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--fleet-stop", type=float, default=50.0)
     ap.add_argument("--only", choices=("fig2", "fleet"))
     ap.add_argument("--no-write", action="store_true", help="print only, keep results.json")
     ap.add_argument("--fleet-worker", type=int, help=argparse.SUPPRESS)
@@ -405,10 +421,12 @@ def main() -> None:
     if fig2:
         us = fig2["us_per_fmu_step"]
         print(f"Fig. 2 ({fig2['fmu_steps']} doStep calls), us per FMU step: ours {us['ours']:.2f}, "
-              f"naive {us['naive']:.2f}, ctypes floor {us['floor']:.2f}, reference {us['reference']:.2f}")
+              f"naive {us['naive']:.2f}, ctypes floor {us['floor']:.2f} (PyDLL "
+              f"{us['floor_pydll']:.2f}), reference {us['reference']:.2f}")
         r = fig2["ratios"]
         print(f"  naive / ours = {r['naive_over_ours']:.2f}, ours / floor = "
-              f"{r['ours_over_floor']:.2f}, ours / reference = {r['ours_over_reference']:.3f}; "
+              f"{r['ours_over_floor']:.2f} (PyDLL floor {r['ours_over_floor_pydll']:.2f}), "
+              f"ours / reference = {r['ours_over_reference']:.3f}; "
               f"set-up {fig2['setup_ms_per_instance']:.2f} ms per instance; ecos: "
               f"{fig2['ecos'] or fig2['ecos_note']}")
     if fleet:
