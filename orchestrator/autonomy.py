@@ -111,7 +111,7 @@ class DrifterLogic:
         phase = self.phase
         if phase == RENDEZVOUS:
             alpha, k, omega, phi = self.params
-            return physics.controller_outputs(s.model, s.A, s.C, s.M, s.H, alpha, k, omega, phi,
+            return physics.controller_outputs_scalar(s.model, s.A, s.C, s.M, s.H, alpha, k, omega, phi,
                                               s.cd_over_m, t, x, z, v, a, fz, xl, vl, al, xr, vr,
                                               ar, float(s.has_left), float(s.has_right))
         if phase == SURFACE:

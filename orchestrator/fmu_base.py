@@ -1,9 +1,14 @@
 """What the three pythonfmu slaves share: declaring variables with units, fast get/set, refresh.
 
 Bundled into every FMU next to its script (stdlib + pythonfmu only).  A slave's variables are plain
-attributes; its outputs are a pure function of parameters, inputs, time and internal state, and
-``refresh()`` recomputes them whenever one of those changes (after a set, after a step, after
-initialisation), so a get after a set sees the new inputs (direct feedthrough).
+instance attributes (never properties: ``set_real``/``get_real`` go through ``__dict__``); its
+outputs are a pure function of parameters, inputs, time and internal state.  ``refresh()``
+recomputes them, lazily: a set, a step or the end of initialisation only marks them stale, and the
+next get of a derived output runs ``refresh()`` once, so a get after a set still sees the new inputs
+(direct feedthrough) and gives the same numbers as refreshing eagerly after every change, without
+paying for refreshes nobody reads (a master sets before it gets, and steps before it sets again).
+Outputs declared with ``derived=False`` are state that ``start()``/``advance()`` write directly;
+reading them never triggers a refresh.
 """
 from __future__ import annotations
 
@@ -33,13 +38,18 @@ class UnitReal(Real):
         return node
 
 
+_SHARED_TABLES: dict = {}  # (class, value references -> names, derived) -> the tables, shared
+
+
 class Slave(Fmi2Slave):
     """Base of the project's slaves: variables by name, batched get/set, outputs kept fresh."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._reals: dict[int, str] = {}
+        self._derived: set[int] = set()  # value references of outputs refresh() computes
         self._time = 0.0
+        self._stale = True  # outputs not yet recomputed for the current inputs, time and state
 
     # -- declaring -----------------------------------------------------------------------------
     def parameter(self, name, start, description, unit=None, kind="real"):
@@ -56,11 +66,14 @@ class Slave(Fmi2Slave):
                                variability=Fmi2Variability.continuous,
                                description=description, unit=unit))
 
-    def output(self, name, description, unit):
+    def output(self, name, description, unit, derived=True):
         setattr(self, name, 0.0)
-        self._declare(UnitReal(name, causality=Fmi2Causality.output,
-                               variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact,
-                               description=description, unit=unit))
+        var = UnitReal(name, causality=Fmi2Causality.output,
+                       variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact,
+                       description=description, unit=unit)
+        self._declare(var)
+        if derived:
+            self._derived.add(var.value_reference)
 
     def ocean_probe_signals(self):
         """The ocean role's contract signals (docs/interfaces.md): inputs x, z; outputs fx, fz."""
@@ -69,8 +82,9 @@ class Slave(Fmi2Slave):
         self.output("fx", "horizontal water velocity at (x, z, t)", "m/s")
         self.output("fz", "vertical water velocity at (x, z, t), positive up", "m/s")
 
-    def vehicle_signals(self, v0_note=""):
-        """The vehicle role's contract: H, x0, z0, v0; inputs fx, fz, u; outputs x, z, v, a."""
+    def vehicle_signals(self, v0_note="", state=("x", "z")):
+        """The vehicle role's contract: H, x0, z0, v0; inputs fx, fz, u; outputs x, z, v, a
+        (those named in ``state`` are written by start()/advance(), the others by refresh())."""
         self.parameter("H", 100.0, "water depth", "m")
         self.parameter("x0", 0.0, "initial position along the wave propagation direction", "m")
         self.parameter("z0", -50.0, "initial height (surface 0, bottom -H)", "m")
@@ -78,10 +92,11 @@ class Slave(Fmi2Slave):
         self.input("fx", 0.0, "horizontal water velocity at the drifter", "m/s")
         self.input("fz", 0.0, "vertical water velocity at the drifter, positive up", "m/s")
         self.input("u", 0.0, "commanded vertical speed through the water, positive up", "m/s")
-        self.output("x", "position along the wave propagation direction", "m")
-        self.output("z", "height (surface 0, bottom -H)", "m")
-        self.output("v", "horizontal velocity", "m/s")
-        self.output("a", "horizontal acceleration", "m/s2")
+        for name, description, unit in (("x", "position along the wave propagation direction", "m"),
+                                        ("z", "height (surface 0, bottom -H)", "m"),
+                                        ("v", "horizontal velocity", "m/s"),
+                                        ("a", "horizontal acceleration", "m/s2")):
+            self.output(name, description, unit, derived=name not in state)
 
     def _declare(self, var):
         self.register_variable(var)
@@ -97,33 +112,42 @@ class Slave(Fmi2Slave):
 
     def exit_initialization_mode(self):
         self.start()
-        self.refresh()
+        self._stale = True
+        # every instance of a class declares the same variables: share one copy of the lookup
+        # tables the hot path reads (fewer distinct cache lines per instance in large fleets)
+        key = (type(self), tuple(self._reals.items()), frozenset(self._derived))
+        self._reals, self._derived = _SHARED_TABLES.setdefault(key, (self._reals, self._derived))
 
     def start(self) -> None:
         """Take the parameters: called once when initialisation ends."""
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self._time = start_time
+        self._stale = True
 
     def do_step(self, current_time, step_size):
         try:
             self.advance(current_time, step_size)
-            self._time = current_time + step_size
-            self.refresh()
         except Exception as exc:  # an exception here would be fmi2Fatal: report Error instead
             self.log(f"{self.instance_name}: step at t={current_time}: {exc!r}")
             return False
+        self._time = current_time + step_size
+        self._stale = True
         return True
 
     def set_real(self, vrs, values):
-        names = self._reals
+        # a value reference that is not a Real raises KeyError -> fmi2Error
+        attributes, names = self.__dict__, self._reals
         for vr, value in zip(vrs, values):
-            setattr(self, names[vr], value)
-        self.refresh()
+            attributes[names[vr]] = value
+        self._stale = True
 
     def get_real(self, vrs):
-        names = self._reals
-        return [getattr(self, names[vr]) for vr in vrs]
+        if self._stale and not self._derived.isdisjoint(vrs):
+            self.refresh()
+            self._stale = False
+        attributes, names = self.__dict__, self._reals
+        return [attributes[names[vr]] for vr in vrs]
 
     # -- description -----------------------------------------------------------------------------
     def to_xml(self, model_options=dict()):

@@ -2,12 +2,22 @@
 
 Knows FMI, not oceans: it loads FMUs, instantiates a ``System``'s instances, resolves every
 variable to a slot of one value buffer once, and then runs the system's schedule.  The hot loop
-makes one ctypes call per (instance, phase) on preallocated arrays, copies connected values with
-one numpy gather per ``set`` phase, and does no dict lookup or object creation.
+makes one ctypes call per (instance, phase) with every argument prebuilt as a ctypes object,
+copies connected values with one numpy gather per ``set`` phase, and does no dict lookup or object
+creation.
+
+Each FMU file is extracted and its shared library loaded once, for all its instances: fmpy's
+``FMU2Slave.__init__`` would ``dlopen`` the library and rebuild its ~60 ctypes prototypes (with
+``inspect``) per instance; here the first instance of an FMU is made by fmpy and the others share
+its library handle and prototypes, and the library is closed once, when the run ends.  The hot
+loop calls the FMI functions through a ``ctypes.PyDLL`` view of the same handle, without
+``argtypes``: no per-argument conversion, and the GIL stays held (our slaves are Python, so the
+pythonfmu wrapper would take it straight back).
 """
 from __future__ import annotations
 
 import ctypes
+import functools
 import math
 import shutil
 import sys
@@ -38,6 +48,85 @@ class Fault(MasterError):
         self.instance, self.t = instance, t
 
 
+@functools.lru_cache(maxsize=None)
+def _schema(fmi_version: str):
+    """The XML schema fmpy validates a modelDescription of this FMI version against, parsed once
+    (fmpy's read_model_description(validate=True) parses it at every call, ~1 ms)."""
+    import os
+
+    import fmpy.model_description
+    from lxml import etree
+
+    here = os.path.dirname(fmpy.model_description.__file__)
+    name = {"1.0": ("fmi1", "fmiModelDescription.xsd"), "2.0": ("fmi2", "fmi2ModelDescription.xsd")}
+    return etree.XMLSchema(file=os.path.join(here, "schema",
+                                             *name.get(fmi_version, ("fmi3", "fmi3ModelDescription.xsd"))))
+
+
+def _read_model_description(path: Path):
+    """fmpy's read_model_description(path, validate=True): the same schema and semantic checks."""
+    import zipfile
+
+    from fmpy import validation
+    from fmpy.model_description import ValidationError, read_model_description
+    from lxml import etree
+
+    md = read_model_description(str(path), validate=False)
+    schema = _schema(md.fmiVersion)
+    with zipfile.ZipFile(path) as zf, zf.open("modelDescription.xml") as xml:
+        root = etree.parse(xml).getroot()
+    if not schema.validate(root):
+        raise ValidationError([f"{e.level_name} (line {e.line}, column {e.column}): {e.message}"
+                               for e in schema.error_log])
+    problems = validation.validate_model_description(md)
+    if problems:
+        raise ValidationError(problems)
+    return md
+
+
+def _this_platform_only(member: str) -> bool:
+    """Extract filter: skip other platforms' binaries (never loaded here; a third of our FMUs)."""
+    from fmpy import platform
+
+    return not member.startswith("binaries/") or member.startswith(f"binaries/{platform}/")
+
+
+@functools.lru_cache(maxsize=None)
+def _slave_class():
+    """fmpy's FMU2Slave, minus the dlclose in freeInstance (the image closes the library once),
+    and with the ctypes prototypes of a library's FMI functions worked out once per process."""
+    from fmpy.fmi2 import FMU2Slave
+
+    prototypes = {}  # FMI function name -> (argtypes, restype, argnames), as fmpy sets them
+
+    class FMU2SharedSlave(FMU2Slave):  # fmpy picks the API prefix from a class name "FMU2..."
+        def _loadFunctions(self):
+            # fmpy derives each prototype from its Python wrapper's signature with inspect
+            # (~2 ms per library); the result is the same for every library, so copy it
+            if not prototypes:
+                super()._loadFunctions()
+                prototypes.update({name: (f.argtypes, f.restype, getattr(f, "argnames", None))
+                                   for name, f in self._functions.items()})
+                return
+            for name, (argtypes, restype, argnames) in prototypes.items():
+                f = getattr(self.dll, name)
+                f.argtypes, f.restype, f.argnames = argtypes, restype, argnames
+                self._functions[name] = f
+
+        def freeInstance(self):
+            self.fmi2FreeInstance(self.component)
+
+        @classmethod
+        def sharing(cls, first: "FMU2SharedSlave", instance_name: str) -> "FMU2SharedSlave":
+            """Another instance of first's FMU on first's library handle and ctypes functions."""
+            slave = cls.__new__(cls)
+            slave.__dict__.update(first.__dict__)
+            slave.instanceName, slave.component, slave.callbacks = instance_name, None, None
+            return slave
+
+    return FMU2SharedSlave
+
+
 @dataclass
 class Block:
     """The FMU playing a role, and how its variable names map to the contract's."""
@@ -55,26 +144,47 @@ class FMUImage:
     unzipdir: str
     variables: dict  # contract name (or FMU name if unmapped) -> fmpy ScalarVariable
     block: Block
+    first: object = None  # the first FMU2SharedSlave made: owns the loaded library
+    raw: object = None  # ctypes.PyDLL on the same handle: the hot loop's FMI functions
+    instances: list = field(default_factory=list)
 
     @classmethod
     def open(cls, role: str, block: Block) -> "FMUImage":
-        from fmpy import extract, read_model_description
+        from fmpy import extract
 
         from . import contract
 
         problems = contract.check(block.path, role, block.map)
         if problems:
             raise InterfaceError("\n".join(problems))
-        md = read_model_description(str(block.path), validate=False)
+        md = _read_model_description(Path(block.path))
         by_name = {v.name: v for v in md.modelVariables}
         variables = {block.map.get(name, name): v for name, v in by_name.items()}
         for name in block.parameters:
             if name not in by_name or by_name[name].causality != "parameter":
                 raise InterfaceError(f"{role} block {Path(block.path).name}: parameters.{name}: "
                                      f"the FMU has no parameter {name!r}")
-        return cls(Path(block.path), role, md, extract(str(block.path)), variables, block)
+        return cls(Path(block.path), role, md,
+                   extract(str(block.path), include=_this_platform_only), variables, block)
+
+    def new_slave(self, name: str):
+        cls = _slave_class()
+        if self.first is not None:
+            return cls.sharing(self.first, name)
+        md = self.model_description
+        self.first = cls(guid=md.guid, unzipDirectory=self.unzipdir,
+                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        self.raw = ctypes.PyDLL(self.first.dll._name, handle=self.first.dll._handle)
+        return self.first
 
     def close(self) -> None:
+        """Close the library once (unless an instance failed: it was never freed) and the folder."""
+        if self.first is not None and not any(i.failed for i in self.instances):
+            try:
+                self.first.freeLibrary()
+            except Exception:
+                pass
+        self.first = self.raw = None
         shutil.rmtree(self.unzipdir, ignore_errors=True)
 
 
@@ -82,22 +192,20 @@ class _Instance:
     """An instantiated slave and its raw ctypes entry points."""
 
     def __init__(self, name: str, image: FMUImage):
-        from fmpy.fmi2 import FMU2Slave
-
-        md = image.model_description
         self.name = name
         self.image = image
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=image.unzipdir,
-                               modelIdentifier=md.coSimulation.modelIdentifier,
-                               instanceName=name)
+        self.slave = image.new_slave(name)
+        image.instances.append(self)
         self.alive = False  # instantiated and not failed: safe to call
         self.failed = False  # returned Error/Fatal (or raised): never call again
-        f = self.slave._functions
-        self.set_real, self.get_real = f["fmi2SetReal"], f["fmi2GetReal"]
-        self.do_step = f["fmi2DoStep"]
+        raw = image.raw
+        self.set_real, self.get_real = raw.fmi2SetReal, raw.fmi2GetReal
+        self.do_step = raw.fmi2DoStep
+        self.component = None  # ctypes.c_void_p once instantiated
 
     def instantiate(self) -> None:
         self.slave.instantiate()
+        self.component = ctypes.c_void_p(self.slave.component)
         self.alive = True
 
 
@@ -168,6 +276,14 @@ class Master:
 
         Optional contract variables the FMU lacks are left out: their calls shrink, their
         connections vanish (the input keeps its start value) and their records read NaN.
+        A compiled phase is ``(gather, calls, stepping, who)``: ``gather`` is the ``(dst, src)``
+        index pair that feeds a ``set`` phase its connected values (``buf[dst] = buf[src]``, None
+        when no call of the phase needs it: a set whose inputs are one contiguous run of another
+        instance's outputs points straight at those, like the ocean's x, z at the vehicle's
+        x, z; and for get and step phases); ``calls`` is a tuple of ``(function, arguments)`` whose arguments are
+        all ctypes objects built here (component pointer, value references, their count and a
+        pointer into the buffer; a ``step`` passes ``self._t``, a c_double the loop sets once per
+        step, the step size and fmi2True); ``who`` names each call's instance for faults.
         """
         slots: dict[tuple[str, str], int] = {}
 
@@ -208,29 +324,43 @@ class Master:
         base = self.buffer.ctypes.data
         feeds = {c.dst: c.src for c in connections}
         self._slots = slots
+        self._t = ctypes.c_double(0.0)  # the doStep communication point, set once per step
+        self._h = ctypes.c_double(0.0)  # the step size, set by run()
+        no_set_prior = ctypes.c_int(1)  # fmi2True: we never roll back
         compiled = []
         for kind, calls in phases:
-            entries, dst, src = [], [], []
+            entries, who, dst, src = [], [], [], []
             for inst_name, var_names, idx in calls:
                 live = self.instances[inst_name]
                 if kind == "step":
-                    entries.append((live, live.do_step, live.slave.component))
+                    entries.append((live.do_step, (live.component, self._t, self._h, no_set_prior)))
+                    who.append((live, "doStep"))
                     continue
                 if list(idx) != list(range(idx[0], idx[0] + len(idx))):
                     raise MasterError(f"internal: {inst_name} variables not contiguous")
                 variables = live.image.variables
                 vrs = (ctypes.c_uint * len(var_names))(
                     *[self._value_reference(live, variables, v) for v in var_names])
-                ptr = ctypes.cast(base + 8 * idx[0], ctypes.POINTER(ctypes.c_double))
-                fn = live.set_real if kind == "set" else live.get_real
-                entries.append((live, fn, live.slave.component, vrs, len(var_names), ptr))
+                first = idx[0]
                 if kind == "set":
-                    for v, i in zip(var_names, idx):
-                        if (inst_name, v) in feeds:
-                            dst.append(i)
-                            src.append(slots[feeds[(inst_name, v)]])
-            compiled.append((kind, entries, np.array(dst, dtype=np.intp),
-                             np.array(src, dtype=np.intp)))
+                    sources = [slots.get(feeds.get((inst_name, v))) for v in var_names]
+                    if None not in sources and sources == list(range(sources[0],
+                                                                     sources[0] + len(sources))):
+                        # fed by one contiguous run of outputs, in order: pass those slots
+                        # themselves (a set phase writes no slot, so they hold the values
+                        # a gather would copy)
+                        first = sources[0]
+                    else:
+                        for v, i in zip(var_names, idx):
+                            if (inst_name, v) in feeds:
+                                dst.append(i)
+                                src.append(slots[feeds[(inst_name, v)]])
+                ptr = ctypes.cast(base + 8 * first, ctypes.POINTER(ctypes.c_double))
+                fn = live.set_real if kind == "set" else live.get_real
+                entries.append((fn, (live.component, vrs, ctypes.c_size_t(len(var_names)), ptr)))
+                who.append((live, "fmi2SetReal" if kind == "set" else "fmi2GetReal"))
+            gather = (np.array(dst, dtype=np.intp), np.array(src, dtype=np.intp)) if dst else None
+            compiled.append((gather, tuple(entries), kind == "step", tuple(who)))
         n_pro = len(self.system.prologue)
         self._prologue, self._schedule = compiled[:n_pro], compiled[n_pro:]
         self._clocks = [c for c in (self._clock(live) for live in self.instances.values()) if c]
@@ -262,23 +392,36 @@ class Master:
         return Fault(f"{live.name}: {what} returned {STATUS_NAMES.get(status, status)} at "
                      f"t={t:g} s", live.name, t)
 
-    def _run_phases(self, phases, t: float, h: float) -> None:
+    def _run_phases(self, phases, t: float) -> None:
+        """Run compiled phases at communication point t (``self._t`` already holds t)."""
         buf = self.buffer
-        for kind, entries, dst, src in phases:
-            if kind == "step":
-                for live, fn, comp in entries:
-                    status = fn(comp, t, h, 1)
+        for gather, calls, stepping, who in phases:
+            if gather is not None:
+                buf[gather[0]] = buf[gather[1]]
+            try:
+                for fn, args in calls:
+                    status = fn(*args)
                     if status > 1:
-                        raise self._fault(live, "doStep", status, t)
-                self.steps_done += len(entries)
-                continue
-            if dst.size:
-                buf[dst] = buf[src]
-            for live, fn, comp, vrs, n, ptr in entries:
-                status = fn(comp, vrs, n, ptr)
-                if status > 1:
-                    raise self._fault(live, "fmi2SetReal" if kind == "set" else "fmi2GetReal",
-                                      status, t)
+                        break
+                else:
+                    if stepping:
+                        self.steps_done += len(calls)
+                    continue
+                exc = None
+            except Exception as error:  # the slave's Python error, surfaced by PyDLL
+                exc = error
+            self._raise_failed(calls, who, args, stepping, t, status if exc is None else None, exc)
+
+    def _raise_failed(self, calls, who, args, stepping, t, status, exc) -> None:
+        """The call made with ``args`` failed: count the steps before it, mark it, raise its Fault."""
+        index = next(k for k, (_, a) in enumerate(calls) if a is args)
+        live, what = who[index]
+        if stepping:
+            self.steps_done += index
+        if exc is not None:
+            live.failed = True
+            raise Fault(f"{live.name}: {what} failed at t={t:g} s: {exc}", live.name, t) from None
+        raise self._fault(live, what, status, t)
 
     def _check_finite(self, t: float) -> None:
         live = self.buffer[: self._live_slots]
@@ -303,17 +446,21 @@ class Master:
         A truthy return from on_record ends the run there (returns that time; None otherwise).
         Raises Fault on a failed call or a non-finite value; everything recorded before stays.
         """
-        self._run_phases(self._prologue, 0.0, step)
+        tc = self._t
+        self._h.value = step
+        tc.value = 0.0
+        self._run_phases(self._prologue, 0.0)
         before = self._schedule[: self.system.record_after + 1]
         after = self._schedule[self.system.record_after + 1:]
         record = self.record_slots
         buf = self.buffer
-        run_before, run_after, check = self._run_phases, self._run_phases, self._check_finite
+        run_phases, check = self._run_phases, self._check_finite
         for n in range(n_steps + 1):
             t = n * step
             self.t = t
-            run_before(before, t, step)
-            check(t)  # every step: the first bad slot (allocation follows call order) is the source
+            tc.value = t
+            run_phases(before, t)
+            check(t)  # every step: the first bad output in call order is where a fault started
             if n % record_every == 0 or n == n_steps:
                 if n:
                     self._check_clocks(t)
@@ -321,7 +468,7 @@ class Master:
                     return t  # the observer asked to stop (mission over or failed)
             if n == n_steps:
                 break
-            run_after(after, t, step)
+            run_phases(after, t)
             if on_progress is not None:
                 on_progress(n + 1)
 

@@ -1,4 +1,5 @@
 """Swapping in FMUs the project did not build, and a master that survives their faults."""
+import ctypes
 import json
 import pathlib
 import subprocess
@@ -91,11 +92,12 @@ def test_an_instance_is_never_called_after_error_or_fatal(tmp_path, fmus, foreig
         master.run(0.1, 30, 5, lambda t, values: None)
     failed = master.instances[err.value.instance]
     assert failed.failed
-    calls = []
-    for name in list(failed.slave._functions):
-        failed.slave._functions[name] = lambda *a, _n=name: calls.append(_n) or 0
-    for name in ("terminate", "freeInstance", "doStep", "setReal", "getReal"):
-        setattr(failed.slave, name, lambda *a, _n=name, **k: calls.append(_n))
+    calls = []  # (FMI function, component) of every call made from now on, to any instance
+    functions = failed.slave._functions  # one table shared by every instance of this FMU
+    for name, fn in list(functions.items()):
+        functions[name] = lambda *a, _n=name, _f=fn: calls.append((_n, a[0] if a else None)) or _f(*a)
     master.close()
-    assert calls == []
+    assert calls  # the healthy instances were terminated and freed through the same table
+    ours = ctypes.c_void_p(failed.slave.component).value
+    assert [n for n, comp in calls if ctypes.c_void_p(comp).value == ours] == []
     assert all(not live.alive for live in master.instances.values())

@@ -58,7 +58,8 @@ class Controller(fmu_base.Slave):
         self.output("w", "virtual control: the transformed depth d = cos(pi z/H) to track", "1")
         self.output("e", "tracking error d - w", "1")
         for name in autonomy.BROADCAST:
-            self.output(name, f"broadcast to the neighbours: {name}", BROADCAST_UNITS.get(name, "1"))
+            self.output(name, f"broadcast to the neighbours: {name}", BROADCAST_UNITS.get(name, "1"),
+                        derived=False)  # written by advance(), not refresh()
         self.failure = ""
         self.register_variable(String("failure", causality=Fmi2Causality.output,
                                       variability=Fmi2Variability.discrete,
@@ -66,7 +67,6 @@ class Controller(fmu_base.Slave):
                                       description="why the estimation failed (empty if it did not)"))
         self.logic = None
         self.start()
-        self.refresh()
 
     def start(self):
         z1, z2 = (None if z == 0.0 else z for z in (self.z1, self.z2))

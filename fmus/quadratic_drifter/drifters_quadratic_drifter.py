@@ -9,9 +9,8 @@ class QuadraticDrifter(fmu_base.Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.parameter("cq_over_m", 40.0, "quadratic drag coefficient over mass", "1/m")
-        self.vehicle_signals()
+        self.vehicle_signals(state=("x", "z", "v"))
         self.start()
-        self.refresh()
 
     def start(self):
         self.x, self.z, self.v = self.x0, min(max(self.z0, -self.H), 0.0), self.v0

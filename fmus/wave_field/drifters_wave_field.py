@@ -14,8 +14,7 @@ class WaveField(fmu_base.Slave):
         self.parameter("omega", 0.12566370614359174, "wave frequency", "rad/s")
         self.parameter("phi", 0.0, "initial phase", "rad")
         self.ocean_probe_signals()
-        self.refresh()
 
     def refresh(self):
-        self.fx, self.fz = physics.flow(self.x, self.z, self._time,
-                                        self.H, self.alpha, self.k, self.omega, self.phi)
+        self.fx, self.fz = physics.flow_scalar(self.x, self.z, self._time,
+                                               self.H, self.alpha, self.k, self.omega, self.phi)

@@ -19,7 +19,6 @@ class WaveSuperposition(fmu_base.Slave):
         self.ocean_probe_signals()
         self._waves = ()
         self.start()
-        self.refresh()
 
     def start(self):
         self._waves = tuple((getattr(self, f"alpha{i}"), getattr(self, f"k{i}"),
