@@ -14,9 +14,11 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from orchestrator import system as system_mod
 from orchestrator.mission import Mission
-from orchestrator.results import SIGNALS, Results
+from orchestrator.results import Results
 
 
 class NaiveMaster:
@@ -115,7 +117,7 @@ def simulate(mission: Mission, fmus: dict[str, Path]) -> Results:
         setup_s = time.perf_counter() - started
         started = time.perf_counter()
         master.run(sim.step, sim.n_steps, sim.record_every,
-                   lambda t, v: results.append(t, *(v[s] for s in SIGNALS)))
+                   lambda t, v: results.append(t, {s: np.asarray(q) for s, q in v.items()}))
         wall = time.perf_counter() - started
     finally:
         master.close()

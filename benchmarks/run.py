@@ -10,8 +10,7 @@ Fig. 2 (the whole 1500 s mission, 4 drifters, 12 FMU instances): microseconds pe
   (b) the raw ctypes floor: set + doStep + get on one instance of each of our FMUs in a tight loop
       through fmpy's loaded ctypes functions (``slave._functions["fmi2SetReal"]`` etc.),
   (c) the monolithic reference (``orchestrator.reference.simulate``, no FMI),
-  (d) ecos via SSP export: a hook, ``ecos_fig2``, that returns None until ``orchestrator.ssp``
-      exists.
+  (d) ecos (ecospy) stepping the SSP export (``orchestrator.ssp``), pinned to one CPU.
 
 Fleet scaling: N = 4, 16, 64, 256 drifters on a line (x every 20 m, z alternating -95 / -5 m) in
 the Fig. 2 wave for a short stop time: us per FMU step, set-up time per instance (Master.setup wall
@@ -46,7 +45,7 @@ from orchestrator import system as system_mod  # noqa: E402
 from orchestrator.master import Master  # noqa: E402
 from orchestrator.results import SIGNALS, Results  # noqa: E402
 
-FIG2 = ROOT / "examples" / "fig2.toml"
+FIG2 = ROOT / "examples" / "fig2_rendezvous.toml"  # the rendezvous mission, 1500 s, wave given
 FLEET_SIZES = (4, 16, 64, 256)
 TARGETS = {
     "fig2_us_per_fmu_step_max": 15.0,
@@ -83,7 +82,7 @@ def ours_fig2(m, fmus) -> dict:
             master.setup(0.0, sim.n_steps * sim.step)
         with Clock() as clock:
             master.run(sim.step, sim.n_steps, sim.record_every,
-                       lambda t, v: results.append(t, *(v[s] for s in SIGNALS)))
+                       lambda t, v: results.append(t, v))
     finally:
         master.close()
     return {**clock.per(master.steps_done), "meeting_point": results.summary()["meeting_point"],
@@ -183,39 +182,46 @@ def reference_fig2(m) -> dict:
 
 
 def ecos_fig2(m, fmus) -> dict | None:
-    """(d) HOOK for ecos (ecospy) on an SSP export of the Fig. 2 system -- not measured yet.
+    """(d) ecos (ecospy) stepping the SSP export of the Fig. 2 system, pinned to one CPU.
 
-    ``orchestrator.ssp`` is being written by another developer.  Until it exists in this
-    checkout this returns None and leaves the reason in ``ecos_fig2.note`` (so does any failure
-    below: the hook never breaks the rest of the suite).  Expected API, as drafted on main:
-    ``ssp.export(mission, directory, fmus) -> path of the .ssp``; ecos then steps that archive
-    here and the figure is its stepping wall time / doStep calls, like ours.
+    The figure is ecos's stepping wall time / doStep calls, like ours.  The process is pinned to
+    one CPU for the measurement (ecos may step instances on worker threads; our master is one
+    thread), then unpinned.  Returns None with the reason in ``ecos_fig2.note`` if ecos cannot run.
     """
-    try:
-        from orchestrator import ssp
-    except ImportError:
-        ssp = None
-    # the venv's editable install can resolve orchestrator.ssp to another checkout: not ours
-    if ssp is None or ROOT not in pathlib.Path(ssp.__file__).resolve().parents:
-        ecos_fig2.note = "not measured: orchestrator.ssp does not exist yet (SSP export pending)"
-        return None
     import tempfile
 
+    from orchestrator import ssp, ssp_tools
+
+    try:
+        ecospy = ssp_tools.load_ecospy()
+    except ssp_tools.ToolUnavailable as exc:
+        ecos_fig2.note = f"not measured: {exc}"
+        return None
+    ecospy.EcosLib.set_log_level("warn")
+    cpus = os.sched_getaffinity(0)
+    path_before = list(sys.path)
     with tempfile.TemporaryDirectory(prefix="drifters_ssp_") as tmp:
         try:
-            from ecospy import EcosSimulation
-
             archive = ssp.export(m, tmp, fmus)
-            sim = EcosSimulation(step_size=m.simulation.step, ssp_path=str(archive))
-            sim.init()
-            with Clock() as clock:
-                sim.step(m.simulation.n_steps)
-            sim.terminate()
-            sim.free()
+            with ssp_tools.unpacked(archive) as folder:
+                sim = ecospy.EcosSimulation(step_size=m.simulation.step, ssp_path=folder)
+                try:
+                    if not sim.init(parameter_set="mission"):
+                        raise RuntimeError(ecospy.EcosLib.get_last_error())
+                    os.sched_setaffinity(0, {min(cpus)})
+                    with Clock() as clock:
+                        sim.step(m.simulation.n_steps)
+                    os.sched_setaffinity(0, cpus)
+                    sim.terminate()
+                finally:
+                    sim.free()
         except Exception as exc:
             ecos_fig2.note = f"not measured: ecos run failed: {exc!r}"
             return None
-    ecos_fig2.note = "ecos (ecospy) on orchestrator.ssp.export"
+        finally:
+            os.sched_setaffinity(0, cpus)
+            sys.path[:] = path_before
+    ecos_fig2.note = "ecos (ecospy) on orchestrator.ssp.export, pinned to one CPU"
     return clock.per(3 * len(m.drifters) * m.simulation.n_steps)
 
 

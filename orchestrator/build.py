@@ -57,8 +57,14 @@ def slave_class_name(script: Path) -> str:
     return classes[0]
 
 
+def is_project_fmu(path: Path) -> bool:
+    """A block `drifters build` wrote into its default folder (validated in full there)."""
+    return Path(path).resolve().parent == DEFAULT_DIR.resolve() and \
+        Path(path).stem in ALL_BLOCKS
+
+
 def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]:
-    """Write ``directory/<block>.fmu`` for each block; returns the paths."""
+    """Write ``directory/<block>.fmu`` for each block, each passing fmpy's full validation."""
     from pythonfmu.builder import FmuBuilder
 
     directory = Path(directory)
@@ -78,6 +84,11 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]
                                           cls=slave_class_name(script)))
             built.append(FmuBuilder.build_FMU(staged, dest=fmu_path(block, directory),
                                               project_files=[core]))
+        from fmpy.validation import validate_fmu
+
+        problems = validate_fmu(str(built[-1]))
+        if problems:
+            raise RuntimeError(f"{built[-1]}: fmpy validation: {'; '.join(problems)}")
     return [Path(p) for p in built]
 
 

@@ -90,13 +90,34 @@ def fmi_version(path: Path) -> str | None:
         return None
 
 
-def check(path: Path, role: str, mapping: dict[str, str] | None = None) -> list[str]:
+def fmpy_problems(path: Path, names: bool = True) -> list[str]:
+    """fmpy's validation of the FMU (``fmpy validate``): schema, semantics, model structure and,
+    with ``names``, the variable-name grammar (that part alone costs ~90 ms per FMU)."""
+    from fmpy.validation import validate_fmu
+
+    if names:
+        return validate_fmu(str(path))
+    from fmpy.model_description import ValidationError
+
+    from .master import _read_model_description
+
+    try:
+        _read_model_description(Path(path))
+    except ValidationError as exc:
+        return list(exc.problems)
+    except Exception as exc:
+        return [str(exc)]
+    return []
+
+
+def check(path: Path, role: str, mapping: dict[str, str] | None = None,
+          names: bool = True) -> list[str]:
     """Problems that stop ``path`` from playing ``role`` (empty list: it fits).
 
-    ``mapping`` is FMU variable name -> contract name.
+    ``mapping`` is FMU variable name -> contract name; ``names=False`` skips fmpy's variable-name
+    grammar check (for the FMUs `drifters build` made and validated in full).
     """
     from fmpy import read_model_description
-    from fmpy.validation import validate_fmu
 
     label = f"{role} block {Path(path).name}"
     path = Path(path)
@@ -111,7 +132,7 @@ def check(path: Path, role: str, mapping: dict[str, str] | None = None) -> list[
         md = read_model_description(str(path), validate=False)
     except Exception as exc:
         return [f"{label}: cannot read modelDescription.xml ({exc})"]
-    problems = [f"{label}: fmpy validation: {p}" for p in validate_fmu(str(path))]
+    problems = [f"{label}: fmpy validation: {p}" for p in fmpy_problems(path, names)]
     if md.coSimulation is None:
         return problems + [f"{label}: no co-simulation interface (CoSimulation element missing)"]
     binary = platform_binary(md.coSimulation.modelIdentifier)

@@ -16,9 +16,11 @@ from .results import Results
 
 def blocks_for(mission: Mission, fmus: dict[str, Path] | None = None) -> dict[str, Block]:
     """Our FMUs (built if needed) for each role, replaced by the mission's ``[blocks.*]``."""
-    blocks = {role: Block(path) for role, path in (fmus or fmu_build.ensure_built()).items()}
+    blocks = {role: Block(path, built_here=True)
+              for role, path in (fmus or fmu_build.ensure_built()).items()}
     for role, spec in mission.blocks:
-        blocks[system_mod.BLOCK_ROLE[role]] = Block(spec.fmu, dict(spec.map), dict(spec.parameters))
+        blocks[system_mod.BLOCK_ROLE[role]] = Block(spec.fmu, dict(spec.map), dict(spec.parameters),
+                                                    built_here=fmu_build.is_project_fmu(spec.fmu))
     return blocks
 
 

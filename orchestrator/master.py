@@ -133,6 +133,7 @@ class Block:
     path: Path
     map: dict = field(default_factory=dict)  # FMU variable name -> contract name
     parameters: dict = field(default_factory=dict)  # extra start values, by FMU name
+    built_here: bool = False  # made and fully validated by `drifters build`: skip the name grammar
 
 
 @dataclass
@@ -154,7 +155,7 @@ class FMUImage:
 
         from . import contract
 
-        problems = contract.check(block.path, role, block.map)
+        problems = contract.check(block.path, role, block.map, names=not block.built_here)
         if problems:
             raise InterfaceError("\n".join(problems))
         md = _read_model_description(Path(block.path))
