@@ -12,6 +12,7 @@ from . import mission as mission_mod
 
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 1
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report a Ctrl-C
 
 
 def _fail(message: str, code: int = EXIT_BAD_INPUT) -> int:
@@ -34,18 +35,41 @@ def _gain_report(mission) -> dict:
             "A_max": a_max, "C_min": c_min, "satisfied": bool(c.A <= a_max and c.C >= c_min)}
 
 
-def _write_outputs(results, out: Path, extra: dict | None = None) -> dict:
+def _recorder(mission, source: str, args):
+    """The run's Recorder: streams DIR/trajectories.csv or .nc, keeps a decimated copy for plots."""
+    from .observers.recorder import PLOT_BUDGET_BYTES, Recorder
+    from .observers.writers import CSVSink
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.format == "netcdf":
+        from .observers.netcdf import NetCDFSink
+
+        sink = NetCDFSink(out / "trajectories.nc", mission, source,
+                          command=" ".join(["drifters", *args.argv]))
+    else:
+        sink = CSVSink(out / "trajectories.csv", len(mission.drifters))
+    return Recorder(mission, source, [sink], keep=PLOT_BUDGET_BYTES), sink.path
+
+
+def _finish(results, out: Path, trajectories: Path, extra: dict | None = None) -> int:
+    """summary.json and plots (not after Ctrl-C: leave quickly), then the closing line."""
     from .observers import plots, writers
 
-    out.mkdir(parents=True, exist_ok=True)
     summary = results.summary()
     if extra:
         summary.update(extra)
-    writers.write_csv(results, out / "trajectories.csv")
     writers.write_summary(summary, out / "summary.json")
+    if results.interrupted:
+        return _fail(f"interrupted at t = {summary['t_end_s']:g} s; {results.rows} records kept "
+                     f"in {trajectories}", EXIT_INTERRUPTED)
     if results.rows:
         plots.all_plots(results, out)
-    return summary
+    if results.error:
+        return _fail(f"run stopped: {results.error}; {results.rows} records kept in "
+                     f"{trajectories}", EXIT_RUN_FAILED)
+    _report(summary, out)
+    return 0
 
 
 def _report(summary: dict, out: Path) -> None:
@@ -58,6 +82,7 @@ def _report(summary: dict, out: Path) -> None:
 
 def cmd_run(args) -> int:
     from . import cosim
+    from .observers.interrupt import deferred_sigint
     from .observers.progress import progress_bar
 
     mission = _load(args)
@@ -67,25 +92,63 @@ def cmd_run(args) -> int:
               f"(A = {gains['A']:g} <= A_max = {gains['A_max']:.4g}, C = {gains['C']:g} >= "
               f"C_min = {gains['C_min']:.4g} needed); running anyway", file=sys.stderr)
     fmus = fmu_build.ensure_built(Path(args.fmu_dir)) if args.fmu_dir else None
-    with progress_bar(mission.simulation.n_steps, mission.name) as update:
-        results = cosim.simulate(mission, fmus, progress=update)
-    summary = _write_outputs(results, Path(args.out), {"gains": gains})
-    if results.error:
-        return _fail(f"run stopped: {results.error}; {results.rows} records kept in {args.out}",
-                     EXIT_RUN_FAILED)
-    _report(summary, Path(args.out))
-    return 0
+    recorder, path = _recorder(mission, "co-simulation", args)
+    with deferred_sigint() as requested, \
+            progress_bar(mission.simulation.n_steps, mission.name) as update:
+        recorder.should_stop = requested
+        results = cosim.simulate(mission, fmus, progress=update, recorder=recorder)
+    return _finish(results, Path(args.out), path, {"gains": gains})
 
 
 def cmd_reference(args) -> int:
     from . import reference
+    from .observers.interrupt import deferred_sigint
     from .observers.progress import progress_bar
 
     mission = _load(args)
-    with progress_bar(mission.simulation.n_steps, f"{mission.name} (reference)") as update:
-        results = reference.simulate(mission, progress=update)
-    summary = _write_outputs(results, Path(args.out))
-    _report(summary, Path(args.out))
+    recorder, path = _recorder(mission, "reference", args)
+    with deferred_sigint() as requested, \
+            progress_bar(mission.simulation.n_steps, f"{mission.name} (reference)") as update:
+        recorder.should_stop = requested
+        results = reference.simulate(mission, progress=update, recorder=recorder)
+    return _finish(results, Path(args.out), path)
+
+
+def cmd_sweep(args) -> int:
+    from . import sweep
+
+    plan = sweep.load(args.sweep)  # every mission validated before anything starts
+    if args.workers is not None and args.workers < 1:
+        return _fail(f"--workers: must be >= 1, got {args.workers}")
+    out = Path(args.out)
+    fmus = fmu_build.ensure_built(Path(args.fmu_dir) if args.fmu_dir else fmu_build.DEFAULT_DIR)
+    clients = []
+
+    def connect():
+        import logging
+
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)  # we say what went wrong
+        clients.append(sweep.connect(args.scheduler, args.workers))
+        return clients[0]
+
+    try:
+        outcome = sweep.run(plan, out, connect, fmus, retry_failed=args.retry_failed)
+    except KeyboardInterrupt:
+        return _fail(f"interrupted; finished rows are in {out / 'sweep.csv'}", EXIT_INTERRUPTED)
+    finally:
+        for client in clients:
+            sweep.close(client)
+    sweep.plot(plan, outcome.rows, out / "sweep.png")
+    ours = [r for r in outcome.rows if r["key"] in {p.key for p in plan.points}]
+    failed = sum(1 for r in ours if r["error"])
+    converged = sum(1 for r in ours if r["converged"] == "True")
+    if outcome.lost:
+        return _fail(f"{outcome.lost} of {len(plan.points)} missions lost with their worker or "
+                     f"scheduler; finished rows are in {out / 'sweep.csv'}; run again to finish",
+                     EXIT_RUN_FAILED)
+    print(f"{plan.path.name}: {len(plan.points)} missions ({outcome.ran} run in "
+          f"{outcome.wall_s:.1f} s, {outcome.skipped} already done), {converged} converged, "
+          f"{failed} failed -> {out / 'sweep.csv'}")
     return 0
 
 
@@ -116,16 +179,34 @@ def parser() -> argparse.ArgumentParser:
         sp.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
                         help="override a mission value (repeatable)")
 
+    def output_args(sp):
+        sp.add_argument("--out", required=True, help="output directory")
+        sp.add_argument("--format", choices=("csv", "netcdf"), default="csv",
+                        help="trajectories.csv (default) or trajectories.nc (CF-1.11 trajectories)")
+
     sp = sub.add_parser("run", help="co-simulate a mission on the FMUs")
     mission_args(sp)
-    sp.add_argument("--out", required=True, help="output directory")
+    output_args(sp)
     sp.add_argument("--fmu-dir", help="directory of the FMUs (default: build/fmus, built if needed)")
     sp.set_defaults(func=cmd_run)
 
     sp = sub.add_parser("reference", help="integrate the mission monolithically (no FMI)")
     mission_args(sp)
-    sp.add_argument("--out", required=True, help="output directory")
+    output_args(sp)
     sp.set_defaults(func=cmd_reference)
+
+    sp = sub.add_parser("sweep", help="run a grid / Monte Carlo ensemble of missions on Dask")
+    sp.add_argument("sweep", help="sweep file (TOML): base mission, [grid] and/or [random]")
+    sp.add_argument("--out", required=True, help="output directory (sweep.csv, sweep.png)")
+    sp.add_argument("--scheduler", metavar="ADDRESS",
+                    help="an existing dask-distributed scheduler (default: a local cluster)")
+    sp.add_argument("--workers", type=int, metavar="N",
+                    help="local worker processes (default: one per core)")
+    sp.add_argument("--retry-failed", action="store_true",
+                    help="run again the missions whose row has an error")
+    sp.add_argument("--fmu-dir", help="directory of the FMUs (default: build/fmus, built if "
+                                      "needed); workers must see the same paths")
+    sp.set_defaults(func=cmd_sweep)
 
     sp = sub.add_parser("build", help="build the FMUs")
     sp.add_argument("--dest", default=str(fmu_build.DEFAULT_DIR), help="output directory")
@@ -141,8 +222,11 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     p = parser()
     args = p.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         return args.func(args)
+    except KeyboardInterrupt:  # outside a run (set-up, plots): nothing half-written to keep
+        return _fail("interrupted", EXIT_INTERRUPTED)
     except MissionError as exc:
         return _fail(str(exc))
     except OSError as exc:

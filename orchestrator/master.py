@@ -38,6 +38,10 @@ class Fault(MasterError):
         self.instance, self.t = instance, t
 
 
+class Interrupted(Fault):
+    """KeyboardInterrupt during a run (Ctrl-C, or an observer asking the run to stop)."""
+
+
 @dataclass
 class FMUImage:
     """One FMU file, extracted once; every instance of it shares the extraction."""
@@ -278,7 +282,10 @@ class Master:
 
 def run_system(system: System, fmus: dict[str, Path], step: float, stop_time: float,
                record_every: int, on_record, on_progress=None) -> tuple[int, float, Fault | None]:
-    """Set up, run and close; returns (doStep calls, wall seconds, fault or None)."""
+    """Set up, run and close; returns (doStep calls, wall seconds, fault or None).
+
+    A KeyboardInterrupt is returned as an ``Interrupted`` fault, after the instances are closed.
+    """
     master = Master(system, fmus)
     started = time.perf_counter()
     fault = None
@@ -288,6 +295,8 @@ def run_system(system: System, fmus: dict[str, Path], step: float, stop_time: fl
         master.run(step, int(round(stop_time / step)), record_every, on_record, on_progress)
     except Fault as exc:
         fault = exc
+    except KeyboardInterrupt:
+        fault = Interrupted("interrupted (KeyboardInterrupt)")
     finally:
         wall = time.perf_counter() - started
         master.close()

@@ -6,7 +6,9 @@ checked exactly like the file.
 """
 from __future__ import annotations
 
+import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -177,19 +179,48 @@ def _drifters(rows) -> tuple[Start, ...]:
     return tuple(out)
 
 
-def parse_override(text: str) -> tuple[list[str], object]:
-    """'section.key=value' -> (['section', 'key'], value); value is TOML, else a plain string."""
+def parse_override(text: str) -> tuple[str, object]:
+    """'section.key=value' -> ('section.key', value); value is TOML, else a plain string."""
     if "=" not in text:
         raise MissionError(f"--set {text}: expected section.key=value")
     path, raw = text.split("=", 1)
-    keys = path.strip().split(".")
-    if len(keys) != 2 or not all(keys):
-        raise MissionError(f"--set {text}: expected section.key=value")
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw.strip()
-    return keys, value
+    return path.strip(), value
+
+
+_DRIFTER_KEY = re.compile(r"drifters\[(\d+)\]\.(\w+)")
+
+
+def apply_override(table: dict, key: str, value, what: str | None = None) -> None:
+    """Set ``section.key`` or ``drifters[i].key`` in a parsed mission table, in place.
+
+    Only the shape is checked here (known section, existing drifter); the value and an unknown key
+    are checked by ``from_table`` like any value of the file.  ``what`` names the source in errors.
+    """
+    what = what or key
+    match = _DRIFTER_KEY.fullmatch(key)
+    if match:
+        index, name = int(match.group(1)), match.group(2)
+        rows = table.get("drifters", [])
+        if not isinstance(rows, list) or index >= len(rows):
+            count = len(rows) if isinstance(rows, list) else 0
+            raise MissionError(f"{what}: no drifters[{index}] (the mission has {count} drifters)")
+        rows[index][name] = value
+        return
+    parts = key.split(".")
+    if len(parts) != 2 or not all(parts):
+        raise MissionError(f"{what}: expected section.key or drifters[i].key")
+    section, name = parts
+    if section not in _SECTIONS:
+        raise MissionError(f"{what}: unknown section {section!r} "
+                           f"(known: {', '.join(sorted(_SECTIONS))}, drifters[i])")
+    sub = table.setdefault(section, {})
+    if not isinstance(sub, dict):
+        raise MissionError(f"{what}: {section} is not a table")
+    sub[name] = value
 
 
 def from_table(table: dict, name: str = "mission") -> Mission:
@@ -204,21 +235,49 @@ def from_table(table: dict, name: str = "mission") -> Mission:
     return mission
 
 
-def load(path: str | Path, overrides: list[str] = ()) -> Mission:
-    """Read, override and validate a mission file."""
+def to_table(mission: Mission) -> dict:
+    """Mission -> the complete table ``from_table`` reads back (every value, defaults included)."""
+    table = {"name": mission.name}
+    for section in _SECTIONS:
+        obj = getattr(mission, section)
+        table[section] = {f: getattr(obj, f) for f in obj.__dataclass_fields__}
+    table["drifters"] = [{"x": d.x, "z": d.z, "v": d.v} for d in mission.drifters]
+    return table
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, str):
+        return json.dumps(value)  # a JSON string is a TOML basic string
+    return repr(value)  # ints, and floats that round-trip exactly
+
+
+def to_toml(mission: Mission) -> str:
+    """The mission as a TOML file (what ran, every value written out)."""
+    table = to_table(mission)
+    lines = [f"name = {_toml_value(table['name'])}"]
+    for section in _SECTIONS:
+        lines += ["", f"[{section}]"] + [f"{k} = {_toml_value(v)}"
+                                        for k, v in table[section].items()]
+    for row in table["drifters"]:
+        lines += ["", "[[drifters]]"] + [f"{k} = {_toml_value(v)}" for k, v in row.items()]
+    return "\n".join(lines) + "\n"
+
+
+def read_table(path: str | Path) -> dict:
+    """Parse a mission file; one clear error if it is missing or not TOML."""
     path = Path(path)
     try:
-        table = tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_text())
     except FileNotFoundError:
         raise MissionError(f"{path}: no such mission file") from None
     except tomllib.TOMLDecodeError as exc:
         raise MissionError(f"{path}: not valid TOML ({exc})") from None
+
+
+def load(path: str | Path, overrides: list[str] = ()) -> Mission:
+    """Read, override and validate a mission file."""
+    table = read_table(path)
     for text in overrides:
-        (section, key), value = parse_override(text)
-        if section == "drifters":
-            raise MissionError(f"--set {text}: drifters are set in the mission file")
-        sub = table.setdefault(section, {})
-        if not isinstance(sub, dict):
-            raise MissionError(f"--set {text}: {section} is not a table")
-        sub[key] = value
-    return from_table(table, name=path.stem)
+        key, value = parse_override(text)
+        apply_override(table, key, value, what=f"--set {text}")
+    return from_table(table, name=Path(path).stem)

@@ -12,6 +12,7 @@ import numpy as np
 
 from . import physics
 from .mission import Mission
+from .observers.recorder import Recorder
 from .results import Results
 
 
@@ -68,8 +69,12 @@ class _Loop:
                      for s, a, b, c, d in zip((x, z, v), k1, k2, k3, k4))
 
 
-def simulate(mission: Mission, progress=None) -> Results:
-    """Integrate the mission's closed loop monolithically; records as the co-simulation does."""
+def simulate(mission: Mission, progress=None, recorder: Recorder | None = None) -> Results:
+    """Integrate the mission's closed loop monolithically; records as the co-simulation does.
+
+    Like ``cosim.simulate``: ``recorder`` is closed however the run ends; a KeyboardInterrupt
+    ends the run early with ``interrupted`` set.
+    """
     started = time.perf_counter()
     order = np.array(mission.order)
     loop = _Loop(mission)
@@ -77,24 +82,31 @@ def simulate(mission: Mission, progress=None) -> Results:
     x = np.array([mission.drifters[i].x for i in order], float)
     z = np.array([mission.drifters[i].z for i in order], float)
     v = np.array([mission.drifters[i].v for i in order], float)
-    results = Results.empty(mission, source="reference")
+    recorder = recorder or Recorder(mission, "reference")
     h = sim.step / sim.reference_substeps
     H = mission.wave.H
     inverse = np.argsort(order)
 
     def record(t):
         vv, _, _, _, u, w, e = loop.signals(t, x, z, v)
-        results.append(t, *(q[inverse] for q in (x, z, vv, u, w, e)))
+        recorder.append(t, *(q[inverse] for q in (x, z, vv, u, w, e)))
 
-    record(0.0)
-    for n in range(sim.n_steps):
-        t0 = n * sim.step
-        for j in range(sim.reference_substeps):
-            x, z, v = loop.rk4(t0 + j * h, h, x, z, v)
-            z = np.clip(z, -H, 0.0)
-        if (n + 1) % sim.record_every == 0 or n + 1 == sim.n_steps:
-            record((n + 1) * sim.step)
-        if progress is not None:
-            progress(n + 1)
-    results.finish(wall_s=time.perf_counter() - started, fmu_steps=0)
-    return results
+    error, interrupted = "stopped by an unexpected error", False
+    try:
+        record(0.0)
+        for n in range(sim.n_steps):
+            t0 = n * sim.step
+            for j in range(sim.reference_substeps):
+                x, z, v = loop.rk4(t0 + j * h, h, x, z, v)
+                z = np.clip(z, -H, 0.0)
+            if (n + 1) % sim.record_every == 0 or n + 1 == sim.n_steps:
+                record((n + 1) * sim.step)
+            if progress is not None:
+                progress(n + 1)
+        error = None
+    except KeyboardInterrupt:
+        error, interrupted = "interrupted (KeyboardInterrupt)", True
+    finally:
+        recorder.close(error, interrupted)
+    return recorder.results(wall_s=time.perf_counter() - started, error=error,
+                            interrupted=interrupted)

@@ -1,7 +1,10 @@
 """Recorded trajectories of one run (co-simulation or reference) and the summary derived from them.
 
-Rows are preallocated for the whole run, so recording on the master's hot path is one row copy.
-Columns are in the mission's drifter order.
+A ``Results`` is what a ``Recorder`` (``observers/recorder.py``) hands back at the end of a run.
+It holds the records kept in memory (all of them by default; for a run streamed to disk, every
+``stride``-th one plus the last, enough for plots), and for every record its time and spread, so
+the summary (final values, ``t_rendezvous_s``) is exact whatever was kept.  The full records of a
+streamed run are in its file.  Columns are in the mission's drifter order.
 """
 from __future__ import annotations
 
@@ -19,59 +22,55 @@ UNITS = {"x": "m", "z": "m", "v": "m/s", "u": "m/s", "w": "1", "e": "1"}
 class Results:
     mission: Mission
     source: str
-    t: np.ndarray
-    data: dict[str, np.ndarray]  # signal -> (rows, drifters)
-    rows: int = 0
+    t: np.ndarray  #: times of the kept records
+    data: dict[str, np.ndarray]  #: signal -> (kept records, drifters)
+    history_t: np.ndarray  #: time of every record made
+    history_spread: np.ndarray  #: spread of every record made [m]
+    final: dict[str, np.ndarray] | None = None  #: signal -> values of the last record
+    stride: int = 1  #: kept records are every stride-th record (and the last)
     wall_s: float = 0.0
     fmu_steps: int = 0
     error: str | None = None  #: why the run stopped early, if it did
+    interrupted: bool = False  #: stopped by KeyboardInterrupt (Ctrl-C)
     extra: dict = field(default_factory=dict)
 
-    @classmethod
-    def empty(cls, mission: Mission, source: str) -> "Results":
-        sim = mission.simulation
-        capacity = sim.n_steps // sim.record_every + 2
-        n = len(mission.drifters)
-        return cls(mission, source, np.zeros(capacity),
-                   {s: np.zeros((capacity, n)) for s in SIGNALS})
+    @property
+    def rows(self) -> int:
+        """Records made (not only kept)."""
+        return len(self.history_t)
 
-    def append(self, t, x, z, v, u, w, e) -> None:
-        r = self.rows
-        self.t[r] = t
-        for name, values in zip(SIGNALS, (x, z, v, u, w, e)):
-            self.data[name][r] = values
-        self.rows = r + 1
-
-    def finish(self, wall_s: float, fmu_steps: int, error: str | None = None) -> None:
-        self.wall_s, self.fmu_steps, self.error = wall_s, fmu_steps, error
+    def finish(self, wall_s: float, fmu_steps: int, error: str | None = None,
+               interrupted: bool = False) -> None:
+        self.wall_s, self.fmu_steps = wall_s, fmu_steps
+        self.error, self.interrupted = error, interrupted
 
     def __getitem__(self, name: str) -> np.ndarray:
-        return self.data[name][: self.rows]
+        return self.data[name]
 
     @property
     def times(self) -> np.ndarray:
-        return self.t[: self.rows]
+        return self.t
 
     @property
     def spread(self) -> np.ndarray:
-        """max - min of x over the drifters at each record time [m]."""
+        """max - min of x over the drifters at each kept record time [m]."""
         x = self["x"]
-        return x.max(axis=1) - x.min(axis=1)
+        return x.max(axis=1) - x.min(axis=1) if len(x) else np.zeros(0)
 
     def t_rendezvous(self) -> float | None:
         """First record time from which the spread stays below the mission's tolerance."""
-        above = np.nonzero(self.spread >= self.mission.simulation.tolerance)[0]
         if self.rows == 0:
             return None
+        above = np.nonzero(self.history_spread >= self.mission.simulation.tolerance)[0]
         if above.size == 0:
-            return float(self.times[0])
+            return float(self.history_t[0])
         if above[-1] == self.rows - 1:
             return None
-        return float(self.times[above[-1] + 1])
+        return float(self.history_t[above[-1] + 1])
 
     def summary(self) -> dict:
         sim = self.mission.simulation
-        final = {s: self[s][-1] for s in ("x", "z", "v")} if self.rows else {}
+        final = self.final if self.rows else None
         steps = self.fmu_steps
         return {
             "mission": self.mission.name,
@@ -79,13 +78,15 @@ class Results:
             "model": self.mission.drifter.model,
             "completed": self.error is None,
             "error": self.error,
+            "interrupted": self.interrupted,
+            "records": self.rows,
             "drifters": [{s: float(final[s][i]) for s in ("x", "z", "v")}
-                         for i in range(len(self.mission.drifters))] if self.rows else [],
+                         for i in range(len(self.mission.drifters))] if final else [],
             "meeting_point": ({"x": float(np.mean(final["x"])), "z": float(np.mean(final["z"]))}
-                              if self.rows else None),
-            "spread_m": float(self.spread[-1]) if self.rows else None,
+                              if final else None),
+            "spread_m": float(self.history_spread[-1]) if self.rows else None,
             "t_rendezvous_s": self.t_rendezvous(),
-            "t_end_s": float(self.times[-1]) if self.rows else 0.0,
+            "t_end_s": float(self.history_t[-1]) if self.rows else 0.0,
             "step_s": sim.step,
             "stop_time_s": sim.stop_time,
             "fmu_steps": steps,

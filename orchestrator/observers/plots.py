@@ -37,7 +37,8 @@ def trajectories(results: Results, path: Path) -> Path:
     ax.set_xlabel("x [m] (wave propagation)")
     ax.set_ylabel("z [m] (surface 0)")
     ax.set_title(f"{m.name}: drifter paths ('o' start, 'x' end, {m.drifter.model})")
-    ax.legend(fontsize=8, loc="best")
+    if len(m.drifters) <= 10:
+        ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -53,7 +54,8 @@ def timeseries(results: Results, path: Path) -> Path:
         axes[0].plot(t, results["x"][:, i], color=c, lw=1.0, label=f"drifter {i}")
         axes[1].plot(t, results["z"][:, i], color=c, lw=1.0)
     axes[0].set_ylabel("x [m]")
-    axes[0].legend(fontsize=8, ncol=min(5, len(m.drifters)))
+    if len(m.drifters) <= 10:
+        axes[0].legend(fontsize=8, ncol=min(5, len(m.drifters)))
     axes[1].set_ylabel("z [m]")
     axes[1].set_ylim(-m.wave.H, 0)
     axes[1].axhline(-m.wave.H / 2, color="0.6", lw=0.8, ls="--")

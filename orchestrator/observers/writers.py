@@ -1,4 +1,4 @@
-"""Files a run leaves behind: trajectories.csv and summary.json."""
+"""Files a run leaves behind: trajectories.csv (streamed as the run goes) and summary.json."""
 from __future__ import annotations
 
 import json
@@ -13,16 +13,38 @@ def csv_header(n_drifters: int) -> list[str]:
     return ["t"] + [f"{s}{i}" for i in range(n_drifters) for s in SIGNALS]
 
 
+CSV_FORMAT = "%.10g"
+
+
+class CSVSink:
+    """trajectories.csv appended chunk by chunk (a Recorder sink): the header at once, then each
+    chunk flushed to the OS, so even a killed run leaves every whole chunk readable."""
+
+    def __init__(self, path: Path, n_drifters: int):
+        self.path = Path(path)
+        self._file = open(self.path, "w")
+        self._file.write(",".join(csv_header(n_drifters)) + "\n")
+        self._file.flush()
+
+    def write(self, block: np.ndarray) -> None:
+        np.savetxt(self._file, block, delimiter=",", fmt=CSV_FORMAT)
+        self._file.flush()
+
+    def close(self, status: dict | None = None) -> None:
+        self._file.close()
+
+
 def write_csv(results: Results, path: Path) -> Path:
-    """One row per record time: t, then x, z, v, u, w, e of drifter 0, 1, ... (mission order)."""
+    """The kept records of a Results, in the streamed file's layout (t, then x, z, v, u, w, e of
+    drifter 0, 1, ... in mission order)."""
     n = len(results.mission.drifters)
-    table = np.empty((results.rows, 1 + len(SIGNALS) * n))
+    table = np.empty((len(results.times), 1 + len(SIGNALS) * n))
     table[:, 0] = results.times
     for i in range(n):
         for j, s in enumerate(SIGNALS):
             table[:, 1 + i * len(SIGNALS) + j] = results[s][:, i]
     np.savetxt(path, table, delimiter=",", header=",".join(csv_header(n)), comments="",
-               fmt="%.10g")
+               fmt=CSV_FORMAT)
     return path
 
 
@@ -30,6 +52,10 @@ def read_csv(path: Path) -> dict[str, np.ndarray]:
     """trajectories.csv -> column name -> values (the inverse of write_csv)."""
     with open(path) as f:
         names = f.readline().strip().split(",")
+    with open(path) as f:
+        f.readline()
+        if not f.readline().strip():  # a run stopped before its first record
+            return {name: np.zeros(0) for name in names}
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     return {name: data[:, i] for i, name in enumerate(names)}
 

@@ -1,0 +1,54 @@
+"""Peak memory of a long, wide run: N drifters, S steps, streamed to disk by `drifters run`.
+
+Writes a mission of N drifters spread along x, runs it through the CLI in a child process and
+prints the child's peak RSS (ru_maxrss).  Slow at the full size (256 drifters x 1e5 steps is
+about 8e7 FMU steps); never run by the tests.
+
+    python benchmarks/memory.py [--drifters 256] [--steps 100000] [--format csv|netcdf]
+"""
+from __future__ import annotations
+
+import argparse
+import pathlib
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def mission(n: int, steps: int, step: float = 0.1, record_interval: float = 1.0) -> str:
+    base = (ROOT / "examples" / "fig2.toml").read_text().split("[[drifters]]")[0]
+    base = base.replace("stop_time = 1500.0", f"stop_time = {steps * step!r}")
+    base = base.replace("record_interval = 1.0", f"record_interval = {record_interval!r}")
+    rows = [f"[[drifters]]\nx = {i * 0.5!r}\nz = {-5.0 - 90.0 * (i % 7) / 6!r}\n" for i in range(n)]
+    return base + "\n".join(rows)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser()
+    p.add_argument("--drifters", type=int, default=256)
+    p.add_argument("--steps", type=int, default=100_000)
+    p.add_argument("--record-interval", type=float, default=1.0)
+    p.add_argument("--format", default="csv")
+    p.add_argument("--out", default=None)
+    a = p.parse_args()
+    out = pathlib.Path(a.out or tempfile.mkdtemp(prefix="drifters-memory-"))
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "wide.toml"
+    path.write_text(mission(a.drifters, a.steps, record_interval=a.record_interval))
+    started = time.perf_counter()
+    res = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(path), "--out",
+                          str(out), "--format", a.format], cwd=ROOT)
+    wall = time.perf_counter() - started
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # KiB -> MiB (Linux)
+    files = {f.name: f.stat().st_size for f in out.iterdir() if f.name.startswith("trajectories")}
+    print(f"{a.drifters} drifters x {a.steps} steps, record every {a.record_interval:g} s, "
+          f"{a.format}: exit {res.returncode}, wall {wall:.0f} s, peak RSS {peak:.0f} MiB, "
+          f"files {files}")
+
+
+if __name__ == "__main__":
+    main()

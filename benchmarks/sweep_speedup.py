@@ -1,0 +1,61 @@
+"""Sweep throughput: 16 Fig. 2 missions serially in this process vs on a 2-worker LocalCluster.
+
+The cluster is started (and its workers warmed up by one mission each) before the clock starts,
+so the ratio is throughput; start-up is printed apart.  Never run by the tests.
+
+    python benchmarks/sweep_speedup.py [--missions 16] [--workers 2] [--stop-time 1500]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import sys
+import tempfile
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from orchestrator import build, sweep  # noqa: E402
+
+
+def main() -> None:
+    p = argparse.ArgumentParser()
+    p.add_argument("--missions", type=int, default=16)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--stop-time", type=float, default=1500.0)
+    a = p.parse_args()
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix="drifters-sweep-bench-"))
+    values = [round(0.2 + 0.01 * i, 4) for i in range(a.missions)]
+    (tmp / "bench.toml").write_text(
+        f'base = "{(ROOT / "examples" / "fig2.toml").as_posix()}"\n[grid]\n'
+        f'"controller.A" = {values}\n"simulation.stop_time" = [{a.stop_time!r}]\n')
+    plan = sweep.load(tmp / "bench.toml")
+    fmus = {k: str(v) for k, v in build.ensure_built().items()}
+    load_before = os.getloadavg()
+
+    started = time.perf_counter()
+    serial = [sweep.run_mission(pt.table, fmus) for pt in plan.points]
+    t_serial = time.perf_counter() - started
+
+    started = time.perf_counter()
+    client = sweep.connect(workers=a.workers)
+    client.gather(client.map(sweep.run_mission, [plan.points[0].table] * a.workers,
+                             [fmus] * a.workers, pure=False))  # warm: imports, first extraction
+    t_start = time.perf_counter() - started
+    started = time.perf_counter()
+    outcome = sweep.run(plan, tmp / "out", client, fmus, progress=False)
+    t_parallel = time.perf_counter() - started
+    sweep.close(client)
+
+    same = [{k: r[k] for k in sweep.METRICS} for r in outcome.rows] == \
+        [{k: sweep._cell(s[k]) for k in sweep.METRICS} for s in serial]
+    print(f"{a.missions} missions (Fig. 2, stop_time {a.stop_time:g} s): serial {t_serial:.1f} s, "
+          f"{a.workers} workers {t_parallel:.1f} s (+ {t_start:.1f} s cluster start and warm-up): "
+          f"speed-up {t_serial / t_parallel:.2f}x; same results: {same}; load average before "
+          f"{load_before[0]:.2f}, after {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+
+
+if __name__ == "__main__":
+    main()
