@@ -40,14 +40,13 @@ def main() -> None:
     t_serial = time.perf_counter() - started
 
     started = time.perf_counter()
-    client = sweep.connect(workers=a.workers)
-    client.gather(client.map(sweep.run_mission, [plan.points[0].table] * a.workers,
-                             [fmus] * a.workers, pure=False))  # warm: imports, first extraction
-    t_start = time.perf_counter() - started
-    started = time.perf_counter()
-    outcome = sweep.run(plan, tmp / "out", client, fmus, progress=False)
-    t_parallel = time.perf_counter() - started
-    sweep.close(client)
+    with sweep.connect(workers=a.workers) as client:
+        client.gather(client.map(sweep.run_mission, [plan.points[0].table] * a.workers,
+                                 [fmus] * a.workers, pure=False))  # warm: imports, extraction
+        t_start = time.perf_counter() - started
+        started = time.perf_counter()
+        outcome = sweep.run(plan, tmp / "out", client, fmus, progress=False)
+        t_parallel = time.perf_counter() - started
 
     same = [{k: r[k] for k in sweep.METRICS} for r in outcome.rows] == \
         [{k: sweep._cell(s[k]) for k in sweep.METRICS} for s in serial]

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -122,22 +123,19 @@ def cmd_sweep(args) -> int:
         return _fail(f"--workers: must be >= 1, got {args.workers}")
     out = Path(args.out)
     fmus = fmu_build.ensure_built(Path(args.fmu_dir) if args.fmu_dir else fmu_build.DEFAULT_DIR)
-    clients = []
+    with contextlib.ExitStack() as stack:
 
-    def connect():
-        import logging
+        def connect():  # only if a mission is left to run
+            import logging
 
-        logging.getLogger("distributed").setLevel(logging.CRITICAL)  # we say what went wrong
-        clients.append(sweep.connect(args.scheduler, args.workers))
-        return clients[0]
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)  # we say what went wrong
+            return stack.enter_context(sweep.connect(args.scheduler, args.workers))
 
-    try:
-        outcome = sweep.run(plan, out, connect, fmus, retry_failed=args.retry_failed)
-    except KeyboardInterrupt:
-        return _fail(f"interrupted; finished rows are in {out / 'sweep.csv'}", EXIT_INTERRUPTED)
-    finally:
-        for client in clients:
-            sweep.close(client)
+        try:
+            outcome = sweep.run(plan, out, connect, fmus, retry_failed=args.retry_failed)
+        except KeyboardInterrupt:
+            return _fail(f"interrupted; finished rows are in {out / 'sweep.csv'}",
+                         EXIT_INTERRUPTED)
     sweep.plot(plan, outcome.rows, out / "sweep.png")
     ours = [r for r in outcome.rows if r["key"] in {p.key for p in plan.points}]
     failed = sum(1 for r in ours if r["error"])

@@ -29,6 +29,7 @@ import os
 import sys
 import time
 import tomllib
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -290,31 +291,44 @@ def read(path: Path) -> list[dict]:
 
 
 # -- running -------------------------------------------------------------------------------------
+@contextmanager
 def connect(scheduler: str | None = None, workers: int | None = None, timeout: float = 3.0):
     """A dask Client: to ``scheduler`` (short connect timeout), else on a new LocalCluster of
-    worker processes, one thread each (the Python FMUs hold the GIL)."""
+    worker processes, one thread each (the Python FMUs hold the GIL); closed on exit."""
     import logging
 
     from distributed import Client, LocalCluster
 
     if scheduler:
         try:
-            return Client(scheduler, timeout=timeout)
+            client = Client(scheduler, timeout=timeout)
         except Exception as exc:  # noqa: BLE001 - OSError, TimeoutError, ValueError for a bad address
             reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise SweepError(f"--scheduler {scheduler}: cannot connect ({reason})") from None
-    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                           processes=True, dashboard_address=None, silence_logs=logging.ERROR)
-    client = Client(cluster)
-    client._drifters_cluster = cluster  # closed with the client by close()
-    return client
+        with client:
+            yield client
+        return
+    with _sigint_ignored():  # inherited by the worker processes: Ctrl-C is the client's alone
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
+    with cluster, Client(cluster) as client:
+        yield client
 
 
-def close(client) -> None:
-    cluster = getattr(client, "_drifters_cluster", None)
-    client.close()
-    if cluster is not None:
-        cluster.close()
+@contextmanager
+def _sigint_ignored():
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @dataclass

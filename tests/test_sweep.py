@@ -38,9 +38,8 @@ def drifters(*args):
 
 @pytest.fixture(scope="module")
 def client():
-    c = sweep.connect(workers=2)
-    yield c
-    sweep.close(c)
+    with sweep.connect(workers=2) as c:
+        yield c
 
 
 @pytest.fixture(scope="module")

@@ -41,7 +41,10 @@ def _netcdf4():
     try:
         import netCDF4
     except ImportError:  # pragma: no cover - a dependency; one line if it is missing anyway
-        raise OSError("--format netcdf needs the netCDF4 package (pip install netCDF4)") from None
+        from ..mission import MissionError
+
+        raise MissionError("--format netcdf: needs the netCDF4 package (pip install netCDF4)") \
+            from None
     return netCDF4
 
 

@@ -1,6 +1,7 @@
 """Files a run leaves behind: trajectories.csv (streamed as the run goes) and summary.json."""
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
@@ -18,7 +19,8 @@ CSV_FORMAT = "%.10g"
 
 class CSVSink:
     """trajectories.csv appended chunk by chunk (a Recorder sink): the header at once, then each
-    chunk flushed to the OS, so even a killed run leaves every whole chunk readable."""
+    chunk formatted whole and handed to the OS in one write, so even a killed process (SIGKILL)
+    leaves the chunks before the last one readable."""
 
     def __init__(self, path: Path, n_drifters: int):
         self.path = Path(path)
@@ -27,7 +29,9 @@ class CSVSink:
         self._file.flush()
 
     def write(self, block: np.ndarray) -> None:
-        np.savetxt(self._file, block, delimiter=",", fmt=CSV_FORMAT)
+        text = io.StringIO()
+        np.savetxt(text, block, delimiter=",", fmt=CSV_FORMAT)
+        self._file.write(text.getvalue())
         self._file.flush()
 
     def close(self, status: dict | None = None) -> None:
