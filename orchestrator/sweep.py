@@ -291,10 +291,21 @@ def read(path: Path) -> list[dict]:
 
 
 # -- running -------------------------------------------------------------------------------------
+#: a worker's monitors wake its event loop, which then takes the GIL from the mission's thread
+#: (every 20 ms by default): about 5 % of a Fig. 2 mission, measured; we need none of them
+QUIET_WORKERS = {"distributed.admin.tick.interval": "1s",
+                 "distributed.worker.profile.enabled": False,
+                 "distributed.admin.system-monitor.interval": "5s"}
+
+
 @contextmanager
 def connect(scheduler: str | None = None, workers: int | None = None, timeout: float = 3.0):
     """A dask Client: to ``scheduler`` (short connect timeout), else on a new LocalCluster of
-    worker processes, one thread each (the Python FMUs hold the GIL); closed on exit."""
+    worker processes, one thread each (the Python FMUs hold the GIL); closed on exit.
+
+    Ctrl-C is the client's alone: the local workers start with SIGINT ignored, so an
+    interrupted sweep ends with one line, not a traceback from every worker.
+    """
     import logging
 
     from distributed import Client, LocalCluster
@@ -308,7 +319,9 @@ def connect(scheduler: str | None = None, workers: int | None = None, timeout: f
         with client:
             yield client
         return
-    with _sigint_ignored():  # inherited by the worker processes: Ctrl-C is the client's alone
+    import dask
+
+    with _sigint_ignored(), dask.config.set(QUIET_WORKERS):  # both inherited by the workers
         cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                                processes=True, dashboard_address=None,
                                silence_logs=logging.ERROR)
