@@ -18,6 +18,7 @@ import numpy as np
 
 from orchestrator import system as system_mod
 from orchestrator.mission import Mission
+from orchestrator.observers.recorder import Recorder
 from orchestrator.results import Results
 
 
@@ -108,7 +109,7 @@ class NaiveMaster:
 def simulate(mission: Mission, fmus: dict[str, Path]) -> Results:
     """Co-simulate the mission with the naive master; ``wall_s`` is the stepping loop only."""
     system = system_mod.build(mission)
-    results = Results.empty(mission, source="naive co-simulation")
+    recorder = Recorder(mission, "naive co-simulation")
     sim = mission.simulation
     master = NaiveMaster(system, fmus)
     try:
@@ -117,10 +118,11 @@ def simulate(mission: Mission, fmus: dict[str, Path]) -> Results:
         setup_s = time.perf_counter() - started
         started = time.perf_counter()
         master.run(sim.step, sim.n_steps, sim.record_every,
-                   lambda t, v: results.append(t, {s: np.asarray(q) for s, q in v.items()}))
+                   lambda t, v: recorder(t, {s: np.asarray(q) for s, q in v.items()}))
         wall = time.perf_counter() - started
     finally:
         master.close()
-    results.finish(wall_s=wall, fmu_steps=master.steps_done)
+    recorder.close()
+    results = recorder.results(wall_s=wall, fmu_steps=master.steps_done)
     results.extra["setup_s"] = setup_s
     return results

@@ -43,7 +43,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from orchestrator import build, mission, reference  # noqa: E402
 from orchestrator import system as system_mod  # noqa: E402
 from orchestrator.master import Master  # noqa: E402
-from orchestrator.results import SIGNALS, Results  # noqa: E402
+from orchestrator.observers.recorder import Recorder  # noqa: E402
 
 FIG2 = ROOT / "examples" / "fig2_rendezvous.toml"  # the rendezvous mission, 1500 s, wave given
 FLEET_SIZES = (4, 16, 64, 256)
@@ -74,7 +74,7 @@ class Clock:
 def ours_fig2(m, fmus) -> dict:
     """Our master on the path ``cosim.simulate`` takes (recording into Results included)."""
     system = system_mod.build(m)
-    results = Results.empty(m, source="co-simulation")
+    recorder = Recorder(m, "co-simulation")
     sim = m.simulation
     master = Master(system, fmus)
     try:
@@ -82,10 +82,12 @@ def ours_fig2(m, fmus) -> dict:
             master.setup(0.0, sim.n_steps * sim.step)
         with Clock() as clock:
             master.run(sim.step, sim.n_steps, sim.record_every,
-                       lambda t, v: results.append(t, v))
+                       recorder)
     finally:
         master.close()
-    return {**clock.per(master.steps_done), "meeting_point": results.summary()["meeting_point"],
+    recorder.close()
+    meeting = recorder.results().summary()["meeting_point"]
+    return {**clock.per(master.steps_done), "meeting_point": meeting,
             "setup_ms_per_instance": 1e3 * setup.wall / len(system.instances)}
 
 

@@ -9,8 +9,9 @@ import numpy as np
 from . import build as fmu_build
 from . import system as system_mod
 from .autonomy import DONE, FAILED
-from .master import Block, Fault, Master
+from .master import Block, Fault, InterfaceError, Master
 from .mission import Mission
+from .observers.recorder import Recorder
 from .results import Results
 
 
@@ -33,43 +34,55 @@ def mission_over(phase: np.ndarray) -> str | None:
     return None
 
 
-def simulate(mission: Mission, fmus: dict[str, Path] | None = None, progress=None) -> Results:
+def simulate(mission: Mission, fmus: dict[str, Path] | None = None, progress=None,
+             recorder: Recorder | None = None) -> Results:
     """Co-simulate the mission on the FMUs; the run ends at stop_time, when every drifter has
-    surfaced, or when an estimator fails (the error says which drifter and why)."""
+    surfaced, or when an estimator fails (the error says which drifter and why).
+
+    Records go to ``recorder`` (default: all kept in memory); it is closed here however the run
+    ends, so its files hold every record made, also after a fault or a KeyboardInterrupt.
+    """
     system = system_mod.build(mission)
-    results = Results.empty(mission, source="co-simulation")
+    recorder = recorder or Recorder(mission, "co-simulation")
     outcome = {}
 
     def on_record(t, values):
-        results.append(t, values)
+        recorder(t, values)
         outcome["why"] = mission_over(values["phase"])
         return outcome["why"]
 
     sim = mission.simulation
     master = Master(system, blocks_for(mission, fmus))
-    error, started = None, time.perf_counter()
+    error, interrupted, started = "stopped by an unexpected error", False, time.perf_counter()
     try:
-        master.setup(0.0, sim.n_steps * sim.step)
-        started = time.perf_counter()
-        master.run(sim.step, sim.n_steps, sim.record_every, on_record, progress)
-        if outcome.get("why") == "failed":
-            error = _estimation_failure(master, mission, results)
-    except Fault as exc:
-        error = str(exc)
-    except KeyboardInterrupt:
-        error = f"interrupted by the user at t={master.t:g} s"
+        try:
+            try:
+                master.setup(0.0, sim.n_steps * sim.step)
+            except InterfaceError:
+                recorder.discard()  # nothing ran: leave no empty trajectories file behind
+                raise
+            started = time.perf_counter()
+            master.run(sim.step, sim.n_steps, sim.record_every, on_record, progress)
+            error = (_estimation_failure(master, recorder) if outcome.get("why") == "failed"
+                     else None)
+        except Fault as exc:
+            error = str(exc)
+        except KeyboardInterrupt:
+            error, interrupted = f"interrupted by the user at t={master.t:g} s", True
+        finally:
+            wall = time.perf_counter() - started
+            master.close()
     finally:
-        wall = time.perf_counter() - started
-        master.close()
-    results.finish(wall_s=wall, fmu_steps=master.steps_done, error=error)
-    return results
+        recorder.close(error, interrupted)
+    return recorder.results(wall_s=wall, fmu_steps=master.steps_done, error=error,
+                            interrupted=interrupted)
 
 
-def _estimation_failure(master: Master, mission: Mission, results: Results) -> str:
-    phase = results["phase"][-1]
+def _estimation_failure(master: Master, recorder: Recorder) -> str:
+    phase = recorder.results().final["phase"]
     lines = []
     for i in np.nonzero(phase == FAILED)[0]:
         reason = master.read_string(system_mod.names(int(i))[2], "failure") or "no reason given"
         lines.append(f"drifter {i}: {reason}")
-    return (f"estimation failed at t={results.times[-1]:g} s, mission stopped before the "
+    return (f"estimation failed at t={recorder.last_t:g} s, mission stopped before the "
             f"rendezvous: " + "; ".join(lines))

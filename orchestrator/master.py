@@ -48,6 +48,10 @@ class Fault(MasterError):
         self.instance, self.t = instance, t
 
 
+class Interrupted(Fault):
+    """KeyboardInterrupt during a run (Ctrl-C, or an observer asking the run to stop)."""
+
+
 @functools.lru_cache(maxsize=None)
 def _schema(fmi_version: str):
     """The XML schema fmpy validates a modelDescription of this FMI version against, parsed once
@@ -498,7 +502,10 @@ class Master:
 
 def run_system(system: System, fmus: dict[str, Path], step: float, stop_time: float,
                record_every: int, on_record, on_progress=None) -> tuple[int, float, Fault | None]:
-    """Set up, run and close; returns (doStep calls, wall seconds, fault or None)."""
+    """Set up, run and close; returns (doStep calls, wall seconds, fault or None).
+
+    A KeyboardInterrupt is returned as an ``Interrupted`` fault, after the instances are closed.
+    """
     master = Master(system, fmus)
     started = time.perf_counter()
     fault = None
@@ -509,7 +516,7 @@ def run_system(system: System, fmus: dict[str, Path], step: float, stop_time: fl
     except Fault as exc:
         fault = exc
     except KeyboardInterrupt:
-        fault = Fault(f"interrupted by the user at t={master.t:g} s", None, master.t)
+        fault = Interrupted(f"interrupted by the user at t={master.t:g} s", None, master.t)
     finally:
         wall = time.perf_counter() - started
         master.close()

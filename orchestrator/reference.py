@@ -16,6 +16,7 @@ import numpy as np
 from . import autonomy, estimation, physics
 from .cosim import mission_over
 from .mission import Mission
+from .observers.recorder import Recorder
 from .results import Results
 
 
@@ -102,8 +103,12 @@ class _Loop:
         self.take_snapshot()
 
 
-def simulate(mission: Mission, progress=None) -> Results:
-    """Integrate the mission's closed loop monolithically; records as the co-simulation does."""
+def simulate(mission: Mission, progress=None, recorder: Recorder | None = None) -> Results:
+    """Integrate the mission's closed loop monolithically; records as the co-simulation does.
+
+    Like ``cosim.simulate``: ``recorder`` is closed however the run ends; a KeyboardInterrupt
+    ends the run early with ``interrupted`` set.
+    """
     started = time.perf_counter()
     order = np.array(mission.order)
     inverse = np.argsort(order)
@@ -112,33 +117,40 @@ def simulate(mission: Mission, progress=None) -> Results:
     x = np.array([mission.drifters[i].x for i in order], float)
     z = np.clip(np.array([mission.drifters[i].z for i in order], float), -mission.wave.H, 0.0)
     vs = np.array([mission.drifters[i].v for i in order], float)
-    results = Results.empty(mission, source="reference")
+    recorder = recorder or Recorder(mission, "reference")
     h = sim.step / sim.reference_substeps
-    error = None
-    for n in range(sim.n_steps + 1):
-        t = n * sim.step
-        v, a, _, fz = loop.measure(t, x, z, vs)
-        if n % sim.record_every == 0 or n == sim.n_steps:
-            u, w, e = loop.commands(t, x, z, v, a, fz)
-            b = [lg.broadcast for lg in loop.logic]
-            values = {"x": x, "z": z, "v": v, "u": u, "w": w, "e": e,
-                      "phase": np.array([q.phase for q in b], float),
-                      **{f"{p}_hat": np.array([getattr(q, f"{p}_hat") if q.has_estimate else math.nan
-                                               for q in b]) for p in ("alpha", "k", "omega", "phi")}}
-            results.append(t, {k: np.asarray(q)[inverse] for k, q in values.items()})
-            why = mission_over(values["phase"])
-            if why == "failed":
-                error = "estimation failed at t=%g s: " % t + "; ".join(
-                    f"drifter {order[i]}: {lg.failure}" for i, lg in enumerate(loop.logic)
-                    if lg.phase == autonomy.FAILED)
-            if why:
+    error, interrupted = "stopped by an unexpected error", False
+    try:
+        error = None
+        for n in range(sim.n_steps + 1):
+            t = n * sim.step
+            v, a, _, fz = loop.measure(t, x, z, vs)
+            if n % sim.record_every == 0 or n == sim.n_steps:
+                u, w, e = loop.commands(t, x, z, v, a, fz)
+                b = [lg.broadcast for lg in loop.logic]
+                values = {"x": x, "z": z, "v": v, "u": u, "w": w, "e": e,
+                          "phase": np.array([q.phase for q in b], float),
+                          **{f"{p}_hat": np.array([getattr(q, f"{p}_hat") if q.has_estimate
+                                                   else math.nan for q in b])
+                             for p in ("alpha", "k", "omega", "phi")}}
+                recorder(t, {k: np.asarray(q)[inverse] for k, q in values.items()})
+                why = mission_over(values["phase"])
+                if why == "failed":
+                    error = "estimation failed at t=%g s: " % t + "; ".join(
+                        f"drifter {order[i]}: {lg.failure}" for i, lg in enumerate(loop.logic)
+                        if lg.phase == autonomy.FAILED)
+                if why:
+                    break
+            if n == sim.n_steps:
                 break
-        if n == sim.n_steps:
-            break
-        loop.decide(t, sim.step, x, z, v, a, fz)
-        for j in range(sim.reference_substeps):
-            x, z, vs = loop.rk4(t + j * h, h, x, z, vs)
-        if progress is not None:
-            progress(n + 1)
-    results.finish(wall_s=time.perf_counter() - started, fmu_steps=0, error=error)
-    return results
+            loop.decide(t, sim.step, x, z, v, a, fz)
+            for j in range(sim.reference_substeps):
+                x, z, vs = loop.rk4(t + j * h, h, x, z, vs)
+            if progress is not None:
+                progress(n + 1)
+    except KeyboardInterrupt:
+        error, interrupted = f"interrupted by the user at t={t:g} s", True
+    finally:
+        recorder.close(error, interrupted)
+    return recorder.results(wall_s=time.perf_counter() - started, error=error,
+                            interrupted=interrupted)

@@ -1,7 +1,11 @@
 """Recorded trajectories of one run (co-simulation or reference) and the summary derived from them.
 
-Rows are preallocated for the whole run, so recording on the master's hot path is one row copy.
-Columns are in the mission's drifter order.
+A ``Results`` is what a ``Recorder`` (``observers/recorder.py``) hands back at the end of a run.
+It holds the records kept in memory (all of them by default; for a run streamed to disk, every
+``stride``-th one plus the last, enough for plots), and for every record its time and spread, so
+``t_rendezvous_s`` is exact whatever was kept.  Phase times and the meeting point are read from
+the kept records (exact while ``stride`` is 1, i.e. below the recorder's memory budget).  The full
+records of a streamed run are in its file.  Columns are in the mission's drifter order.
 """
 from __future__ import annotations
 
@@ -13,8 +17,8 @@ import numpy as np
 from .autonomy import DONE, FAILED, PHASES, SURFACE
 from .mission import Mission
 
-SIGNALS = ("x", "z", "v", "u", "w", "e", "phase")  #: per drifter, in trajectories.csv
-ESTIMATES = ("alpha_hat", "k_hat", "omega_hat", "phi_hat")  #: per drifter, summary only
+SIGNALS = ("x", "z", "v", "u", "w", "e", "phase")  #: per drifter, in trajectories.csv / .nc
+ESTIMATES = ("alpha_hat", "k_hat", "omega_hat", "phi_hat")  #: per drifter, last values only
 RECORDED = SIGNALS + ESTIMATES
 UNITS = {"x": "m", "z": "m", "v": "m/s", "u": "m/s", "w": "1", "e": "1", "phase": "1"}
 
@@ -23,96 +27,69 @@ UNITS = {"x": "m", "z": "m", "v": "m/s", "u": "m/s", "w": "1", "e": "1", "phase"
 class Results:
     mission: Mission
     source: str
-    t: np.ndarray
-    data: dict[str, np.ndarray]  # signal -> (rows, drifters)
-    rows: int = 0
+    t: np.ndarray  #: times of the kept records
+    data: dict[str, np.ndarray]  #: signal -> (kept records, drifters)
+    history_t: np.ndarray  #: time of every record made
+    history_spread: np.ndarray  #: spread of every record made [m]
+    final: dict[str, np.ndarray] | None = None  #: signal -> values of the last record (+ estimates)
+    stride: int = 1  #: kept records are every stride-th record (and the last)
     wall_s: float = 0.0
     fmu_steps: int = 0
     error: str | None = None  #: why the run stopped early, if it did
+    interrupted: bool = False  #: stopped by KeyboardInterrupt (Ctrl-C)
+    track: "PhaseTracker | None" = None  #: phase times and meeting point, from every record
     extra: dict = field(default_factory=dict)
 
-    @classmethod
-    def empty(cls, mission: Mission, source: str) -> "Results":
-        sim = mission.simulation
-        capacity = sim.n_steps // sim.record_every + 2
-        n = len(mission.drifters)
-        return cls(mission, source, np.zeros(capacity),
-                   {s: np.full((capacity, n), math.nan) for s in RECORDED})
+    @property
+    def rows(self) -> int:
+        """Records made (not only kept)."""
+        return len(self.history_t)
 
-    def append(self, t: float, values: dict) -> None:
-        r = self.rows
-        self.t[r] = t
-        for name, column in self.data.items():
-            if name in values:
-                column[r] = values[name]
-        self.rows = r + 1
-
-    def finish(self, wall_s: float, fmu_steps: int, error: str | None = None) -> None:
-        self.wall_s, self.fmu_steps, self.error = wall_s, fmu_steps, error
+    def finish(self, wall_s: float, fmu_steps: int, error: str | None = None,
+               interrupted: bool = False) -> None:
+        self.wall_s, self.fmu_steps = wall_s, fmu_steps
+        self.error, self.interrupted = error, interrupted
 
     def __getitem__(self, name: str) -> np.ndarray:
-        return self.data[name][: self.rows]
+        return self.data[name]
 
     @property
     def times(self) -> np.ndarray:
-        return self.t[: self.rows]
+        return self.t
 
     @property
     def spread(self) -> np.ndarray:
-        """max - min of x over the drifters at each record time [m]."""
+        """max - min of x over the drifters at each kept record time [m]."""
         x = self["x"]
-        return x.max(axis=1) - x.min(axis=1)
+        return x.max(axis=1) - x.min(axis=1) if len(x) else np.zeros(0)
 
     def t_rendezvous(self) -> float | None:
         """First record time from which the spread stays below the mission's tolerance."""
         if self.rows == 0:
             return None
-        above = np.nonzero(self.spread >= self.mission.simulation.tolerance)[0]
+        above = np.nonzero(self.history_spread >= self.mission.simulation.tolerance)[0]
         if above.size == 0:
-            return float(self.times[0])
+            return float(self.history_t[0])
         if above[-1] == self.rows - 1:
             return None
-        return float(self.times[above[-1] + 1])
+        return float(self.history_t[above[-1] + 1])
 
     def phase_ends(self) -> dict:
-        """Per phase: the record time at which the last drifter had left it (None if none did)."""
-        phase = self["phase"]
-        out = {}
-        for p, name in PHASES.items():
-            if p in (DONE, FAILED):
-                continue
-            ends = []
-            for i in range(phase.shape[1]):
-                was = np.nonzero(phase[:, i] == p)[0]
-                after = np.nonzero((phase[:, i] > p) | (phase[:, i] == FAILED))[0]
-                if was.size and after.size:
-                    ends.append(float(self.times[after[0]]))
-                elif was.size:
-                    ends = None
-                    break
-            out[name] = max(ends) if ends else None
-        return out
+        return self.track.phase_ends() if self.track else {}
 
     def surfacing(self) -> tuple[bool, float | None, float | None]:
         """(all surfaced, spread in x when the last one reached the surface, that time)."""
-        done = np.all(self["phase"] == DONE, axis=1)
-        if not done.any():
+        if not self.track or self.track.surfaced is None:
             return False, None, None
-        first = int(np.argmax(done))
-        return True, float(self.spread[first]), float(self.times[first])
+        return True, self.track.surfaced["spread_m"], self.track.surfaced["t"]
 
-    def meeting_row(self) -> int:
-        """The record where the drifters met: the last one still rendezvousing before surfacing
-        (the rise moves them with the surface flow), else the final record."""
-        rising = np.nonzero(np.all(self["phase"] >= SURFACE, axis=1))[0]
-        return int(rising[0]) - 1 if rising.size and rising[0] > 0 else self.rows - 1
-
-    def estimates(self) -> list[dict]:
+    def estimates(self) -> list[dict | None]:
         w = self.mission.wave
         truth = {"alpha": w.alpha, "k": w.k, "omega": w.omega}
         out = []
         for i in range(len(self.mission.drifters)):
-            est = {p: float(self[f"{p}_hat"][-1, i]) for p in ("alpha", "k", "omega", "phi")}
+            est = {p: float(self.final[f"{p}_hat"][i]) if f"{p}_hat" in self.final else math.nan
+                   for p in ("alpha", "k", "omega", "phi")}
             if not all(math.isfinite(v) for v in est.values()):
                 out.append(None)
                 continue
@@ -121,35 +98,33 @@ class Results:
             out.append({**est, **err})
         return out
 
-    def _point(self, row: int) -> dict:
-        return {"t": float(self.times[row]), "x": float(np.mean(self["x"][row])),
-                "z": float(np.mean(self["z"][row])), "spread_m": float(self.spread[row])}
-
     def summary(self) -> dict:
         sim = self.mission.simulation
-        final = {s: self[s][-1] for s in ("x", "z", "v", "phase")} if self.rows else {}
+        final = self.final if self.rows else None
+        surfaced, surface_spread, t_surfaced = self.surfacing()
         steps = self.fmu_steps
-        surfaced, surface_spread, t_surfaced = self.surfacing() if self.rows else (False, None, None)
         return {
             "mission": self.mission.name,
             "source": self.source,
             "model": self.mission.drifter.model,
             "completed": self.error is None,
             "error": self.error,
+            "interrupted": self.interrupted,
+            "records": self.rows,
             "drifters": [{**{s: float(final[s][i]) for s in ("x", "z", "v")},
                           "phase": PHASES.get(int(final["phase"][i]), "?")
                           if math.isfinite(final["phase"][i]) else None}
-                         for i in range(len(self.mission.drifters))] if self.rows else [],
-            "meeting_point": self._point(self.meeting_row()) if self.rows else None,
-            "surface_point": self._point(self.rows - 1) if surfaced else None,
-            "spread_m": float(self.spread[-1]) if self.rows else None,
+                         for i in range(len(self.mission.drifters))] if final else [],
+            "meeting_point": self.track.meeting if self.track else None,
+            "surface_point": self.track.surfaced if surfaced else None,
+            "spread_m": float(self.history_spread[-1]) if self.rows else None,
             "t_rendezvous_s": self.t_rendezvous(),
-            "phase_end_s": self.phase_ends() if self.rows else {},
-            "estimates": self.estimates() if self.rows else [],
+            "phase_end_s": self.phase_ends(),
+            "estimates": self.estimates() if final else [],
             "surfaced": surfaced,
             "surface_spread_m": surface_spread,
             "t_surfaced_s": t_surfaced,
-            "t_end_s": float(self.times[-1]) if self.rows else 0.0,
+            "t_end_s": float(self.history_t[-1]) if self.rows else 0.0,
             "step_s": sim.step,
             "stop_time_s": sim.stop_time,
             "fmu_steps": steps,
@@ -157,3 +132,45 @@ class Results:
             "us_per_fmu_step": (1e6 * self.wall_s / steps) if steps else None,
             **self.extra,
         }
+
+
+class PhaseTracker:
+    """Phase times, the meeting point and the surfacing, updated record by record.
+
+    O(drifters) memory whatever the run's length, so a streamed run (or a sweep that keeps no
+    records) reports them exactly.  ``meeting`` is the last record before every drifter had begun
+    to rise (the rise moves them with the surface flow), or the last record if they never rose.
+    """
+
+    def __init__(self, n: int):
+        self.left = {p: np.full(n, np.nan) for p in PHASES if p not in (DONE, FAILED)}
+        self.entered = {p: np.zeros(n, bool) for p in self.left}
+        self.meeting = None
+        self.surfaced = None
+        self._rising = False
+
+    @staticmethod
+    def _point(t, x, z) -> dict:
+        return {"t": float(t), "x": float(np.mean(x)), "z": float(np.mean(z)),
+                "spread_m": float(np.max(x) - np.min(x))}
+
+    def __call__(self, t: float, x, z, phase) -> None:
+        for p, entered in self.entered.items():
+            entered |= phase == p
+            gone = entered & np.isnan(self.left[p]) & ((phase > p) | (phase == FAILED))
+            self.left[p][gone] = t
+        if not self._rising:
+            if np.all(phase >= SURFACE) and self.meeting is not None:
+                self._rising = True
+            else:
+                self.meeting = self._point(t, x, z)
+        if self.surfaced is None and np.all(phase == DONE):
+            self.surfaced = self._point(t, x, z)
+
+    def phase_ends(self) -> dict:
+        """Per phase: when the last drifter that was in it left it (None if one never left)."""
+        out = {}
+        for p, entered in self.entered.items():
+            left = self.left[p][entered]
+            out[PHASES[p]] = float(left.max()) if left.size and not np.isnan(left).any() else None
+        return out
