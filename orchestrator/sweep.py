@@ -43,7 +43,18 @@ METRICS: dict[str, Callable[[dict], object]] = {
     "converged": lambda s: bool(s["completed"] and s["t_rendezvous_s"] is not None),
     "t_rendezvous_s": lambda s: s["t_rendezvous_s"],
     "spread_m": lambda s: s["spread_m"],
+    "surfaced": lambda s: bool(s.get("surfaced")),
+    "surface_spread_m": lambda s: s.get("surface_spread_m"),
+    "estimate_rel_error_max": lambda s: _worst(s, ("alpha_rel_error", "k_rel_error",
+                                                   "omega_rel_error")),
+    "phi_error_rad_max": lambda s: _worst(s, ("phi_error_rad",)),
 }
+
+
+def _worst(summary: dict, keys) -> float | None:
+    """The largest estimation error over the drifters (None if nothing was estimated)."""
+    values = [e[k] for e in summary.get("estimates") or [] if e for k in keys]
+    return max(values) if values and summary.get("phase_end_s", {}).get("estimate") else None
 MAIN_METRIC = "t_rendezvous_s"
 DISTRIBUTIONS = ("uniform", "normal")
 
