@@ -68,7 +68,14 @@ def _schema(fmi_version: str):
 
 
 def _read_model_description(path: Path):
-    """fmpy's read_model_description(path, validate=True): the same schema and semantic checks."""
+    """fmpy's read_model_description(path, validate=True): the same schema and semantic checks
+    (read once per file version: the contract check and the loader both ask for it)."""
+    stat = Path(path).stat()
+    return _read_model_description_cached(str(Path(path).resolve()), stat.st_mtime_ns, stat.st_size)
+
+
+@functools.lru_cache(maxsize=64)
+def _read_model_description_cached(path: str, mtime_ns: int, size: int):
     import zipfile
 
     from fmpy import validation
