@@ -21,7 +21,6 @@ import functools
 import math
 import shutil
 import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,10 +45,6 @@ class Fault(MasterError):
     def __init__(self, message: str, instance: str | None = None, t: float | None = None):
         super().__init__(message)
         self.instance, self.t = instance, t
-
-
-class Interrupted(Fault):
-    """KeyboardInterrupt during a run (Ctrl-C, or an observer asking the run to stop)."""
 
 
 @functools.lru_cache(maxsize=None)
@@ -505,26 +500,3 @@ class Master:
         for image in self.images.values():
             image.close()
         self.images.clear()
-
-
-def run_system(system: System, fmus: dict[str, Path], step: float, stop_time: float,
-               record_every: int, on_record, on_progress=None) -> tuple[int, float, Fault | None]:
-    """Set up, run and close; returns (doStep calls, wall seconds, fault or None).
-
-    A KeyboardInterrupt is returned as an ``Interrupted`` fault, after the instances are closed.
-    """
-    master = Master(system, fmus)
-    started = time.perf_counter()
-    fault = None
-    try:
-        master.setup(0.0, stop_time)
-        started = time.perf_counter()
-        master.run(step, int(round(stop_time / step)), record_every, on_record, on_progress)
-    except Fault as exc:
-        fault = exc
-    except KeyboardInterrupt:
-        fault = Interrupted(f"interrupted by the user at t={master.t:g} s", None, master.t)
-    finally:
-        wall = time.perf_counter() - started
-        master.close()
-    return master.steps_done, wall, fault

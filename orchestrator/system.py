@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from . import autonomy, estimation, physics
+from . import autonomy, estimation
 from .mission import Mission
 
 OCEAN, VEHICLE, CONTROLLER = "wave_field", "drifter", "controller"
@@ -128,7 +128,3 @@ def build(mission: Mission) -> System:
                          ("phase", 2), *((p, 2) for p in ESTIMATES)):
         records[signal] = [(names(i)[role], signal) for i in range(len(mission.drifters))]
     return System(instances, connections, prologue, schedule, record_after=5, records=records)
-
-
-def model_name(model_id: int) -> str:
-    return {v: k for k, v in physics.MODELS.items()}[model_id]
