@@ -186,7 +186,9 @@ class DrifterLogic:
         if not s.surface:
             return
         gap = max(abs(x - xl) if s.has_left else 0.0, abs(x - xr) if s.has_right else 0.0)
-        if gap < s.tolerance:
+        # the spread is at most the sum of the N - 1 gaps along the line: gaps below
+        # tolerance / (N - 1) everywhere guarantee the fleet's spread is below the tolerance
+        if gap < s.tolerance / max(1, n - 1):
             self.met_since = t if self.met_since is None else self.met_since
         else:
             self.met_since = None

@@ -28,8 +28,9 @@ def check_mission(m, run):
     assert np.all(run["z"][-1] == 0.0)
     assert s["surface_spread_m"] < 0.5
     mp = s["meeting_point"]
-    assert mp["spread_m"] < 0.05 * (len(m.drifters) - 1)  # every neighbour gap below tolerance
-    assert abs(mp["z"] + w.H / 2) < 0.5
+    assert mp["spread_m"] < m.simulation.tolerance  # met: spread below the tolerance
+    at = int(np.searchsorted(run.times, mp["t"]))
+    assert np.all(np.abs(run["z"][at] + w.H / 2) < 0.5)  # every drifter at mid-depth
     # the drifters rise together: all leave the rendezvous at the same record
     phase = run["phase"]
     first_up = [int(np.argmax(phase[:, i] >= autonomy.SURFACE)) for i in range(phase.shape[1])]
