@@ -2,13 +2,9 @@
 
     PYTHONPATH=. python examples/estimation_report.py [--quick]
 
-Each drifter is simulated as the co-simulation does it (physics.flow, physics.drifter_step with
-the inputs held over dt = 0.1 s) and its controller is the loop an FMU runs once per step:
-
-    estimator.observe(t, x, z, v, a, fz)          # own measurements at the communication point
-    u = depth_keeping_command(z, estimator.target_depth(), fz, gain, M)
-
-until ``estimator.status`` is "converged" (``estimator.estimate``) or "failed" (``.failure``).
+Each drifter is simulated as the co-simulation does it, its controller running the estimator
+loop an FMU runs once per step (tests/depth_keeping.py, shared with the estimator's tests), until
+``estimator.status`` is "converged" (``estimator.estimate``) or "failed" (``.failure``).
 """
 from __future__ import annotations
 
@@ -18,10 +14,15 @@ import time
 
 import numpy as np
 
-from orchestrator import estimation as est
-from orchestrator import physics
+import sys
+from pathlib import Path
 
-H, DT, GAIN, M, C_DRAG = 100.0, 0.1, 0.5, 10.0, 4.0
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+import depth_keeping  # noqa: E402
+from depth_keeping import C_DRAG, DT, GAIN, H, M  # noqa: E402
+from orchestrator import estimation as est  # noqa: E402
+from orchestrator import physics  # noqa: E402
 TWO_PI = 2.0 * math.pi
 FIG2 = dict(alpha=10.0, k=TWO_PI / 50, omega=TWO_PI / 50, phi=0.7)
 FIG3 = dict(alpha=10.0, k=TWO_PI / 100, omega=TWO_PI / 1000, phi=-2.0)
@@ -29,40 +30,8 @@ NAMES = {physics.LAGRANGIAN: "lagrangian", physics.DRAG: "drag"}
 
 
 def run(waves, model, x0, z0, noise=0.0, seed=0, t_max=40000.0):
-    """One estimator per drifter, vectorised simulation; returns (estimators, last x, observe s)."""
-    n = len(waves)
-    w = {p: np.array([wv[p] for wv in waves]) for p in est.PARAMETERS}
-    c = C_DRAG if model == physics.DRAG else 0.0
-    ests = [est.WaveEstimator(H, model, c) for _ in range(n)]
-    per = [est.signal_scales(H, wv["alpha"], wv["k"], wv["omega"]) for wv in waves]
-    scales = {name: np.array([s[name] for s in per]) for name in per[0]}
-    rng = np.random.default_rng(seed)
-    x, z, v = np.array(x0, float), np.array(z0, float), np.zeros(n)
-    target, x_done = z.copy(), np.zeros(n)
-    active, step, t_obs = list(range(n)), 0, 0.0
-    while active and step * DT <= t_max:
-        t = step * DT
-        fx, fz = physics.flow(x, z, t, H, w["alpha"], w["k"], w["omega"], w["phi"])
-        vel = physics.drifter_velocity(model, v, fx)
-        a = physics.drag_acceleration(v, fx, c) if model == physics.DRAG else np.zeros(n)
-        m = est.add_noise(rng, {"x": x, "z": z, "v": vel, "a": a, "fz": fz}, noise, scales)
-        cols = [m[k].tolist() for k in ("x", "z", "v", "a", "fz")]
-        still = []
-        t0 = time.perf_counter()
-        for i in active:
-            e = ests[i]
-            e.observe(t, *(col[i] for col in cols))
-            target[i] = e.target_depth()
-            if e.done:
-                x_done[i] = x[i]
-            else:
-                still.append(i)
-        t_obs += time.perf_counter() - t0
-        active = still
-        u = est.depth_keeping_command(m["z"], target, m["fz"], GAIN, M)
-        x, z, v = physics.drifter_step(model, x, z, v, fx, fz, u, DT, H, c)
-        step += 1
-    return ests, x_done, t_obs
+    """One estimator per drifter; returns (estimators, x at convergence, seconds in observe)."""
+    return depth_keeping.run(waves, model, x0, z0, noise, seed, t_max)
 
 
 def grade(e, wave, x_done):

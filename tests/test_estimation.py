@@ -13,55 +13,20 @@ import time
 import numpy as np
 import pytest
 
+import depth_keeping
+from depth_keeping import DT, GAIN, H, M
 from orchestrator import estimation as est
 from orchestrator import physics
 
-H = 100.0
 TWO_PI = 2.0 * math.pi
-DT = 0.1
-GAIN, M = 0.5, 10.0
-C_DRAG = 4.0
 MODELS = [physics.LAGRANGIAN, physics.DRAG]
 FIG2 = dict(alpha=10.0, k=TWO_PI / 50, omega=TWO_PI / 50, phi=0.7)
 FIG3 = dict(alpha=10.0, k=TWO_PI / 100, omega=TWO_PI / 1000, phi=-2.0)
 
 
-def simulate(waves, model, x0, z0, noise=0.0, seed=0, t_max=30000.0, est_kwargs=None,
-             scales=None):
-    """Run one estimator per drifter until each is done (or t_max); drifter i sees waves[i]."""
-    n = len(waves)
-    wave = {p: np.array([w[p] for w in waves], float) for p in est.PARAMETERS}
-    kwargs = est_kwargs or [{}] * n
-    c = C_DRAG if model == physics.DRAG else 0.0
-    estimators = [est.WaveEstimator(H, model, c, **kw) for kw in kwargs]
-    if scales is None:
-        per = [est.signal_scales(H, w["alpha"], w["k"], w["omega"]) for w in waves]
-        scales = {name: np.array([s[name] for s in per]) for name in per[0]}
-    rng = np.random.default_rng(seed)
-    x, z = np.array(x0, float), np.array(z0, float)
-    v = np.zeros(n)
-    target = z.copy()
-    active = list(range(n))
-    step = 0
-    while active and step * DT <= t_max:
-        t = step * DT
-        fx, fz = physics.flow(x, z, t, H, wave["alpha"], wave["k"], wave["omega"], wave["phi"])
-        vel = physics.drifter_velocity(model, v, fx)
-        a = physics.drag_acceleration(v, fx, c) if model == physics.DRAG else np.zeros(n)
-        m = est.add_noise(rng, {"x": x, "z": z, "v": vel, "a": a, "fz": fz}, noise, scales)
-        xs, zs, vs, as_, fzs = (m[k].tolist() for k in ("x", "z", "v", "a", "fz"))
-        still = []
-        for i in active:
-            e = estimators[i]
-            e.observe(t, xs[i], zs[i], vs[i], as_[i], fzs[i])
-            target[i] = e.target_depth()
-            if not e.done:
-                still.append(i)
-        active = still
-        u = est.depth_keeping_command(m["z"], target, m["fz"], GAIN, M)
-        x, z, v = physics.drifter_step(model, x, z, v, fx, fz, u, DT, H, c)
-        step += 1
-    return estimators
+def simulate(*args, **kwargs):
+    """The estimators after a depth-keeping run (tests/depth_keeping.py)."""
+    return depth_keeping.run(*args, **kwargs)[0]
 
 
 def errors(e, wave):
@@ -173,7 +138,6 @@ def test_depth_keeping_command_holds_the_depth_against_the_flow():
 
 def test_fit_recovers_the_wave_exactly_from_a_coarse_euler_track():
     # samples are exact flow values at the positions of a crude Euler track (dt = 2 s)
-    rng = np.random.default_rng(0)
     w = dict(alpha=7.0, k=TWO_PI / 80, omega=TWO_PI / 300, phi=-0.4)
     ts, xs, zs = [], [], []
     x = 3.0

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from orchestrator import cosim, mission, system
-from orchestrator.master import Block, Fault, Master
+from orchestrator.master import Fault, Master
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 FIG2 = ROOT / "examples" / "fig2_rendezvous.toml"

@@ -1,0 +1,59 @@
+"""Depth-keeping drifters fed to the wave estimator without FMI (shared by the estimator's tests
+and examples/estimation_report.py).
+
+Each drifter is simulated as the co-simulation does it (physics.flow, physics.drifter_step with
+the inputs held over DT = 0.1 s), and its controller is the loop the FMU runs once per step:
+``estimator.observe(t, x, z, v, a, fz)`` on its own (optionally noisy) measurements, then
+``u = depth_keeping_command(z, estimator.target_depth(), fz, GAIN, M)``.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from orchestrator import estimation as est
+from orchestrator import physics
+
+H, DT, GAIN, M, C_DRAG = 100.0, 0.1, 0.5, 10.0, 4.0
+
+
+def run(waves, model, x0, z0, noise=0.0, seed=0, t_max=30000.0, est_kwargs=None, scales=None):
+    """One estimator per drifter until each is done (or t_max); drifter i sees waves[i].
+
+    Returns (estimators, x of each drifter when its estimator finished, seconds spent in observe).
+    """
+    n = len(waves)
+    wave = {p: np.array([w[p] for w in waves], float) for p in est.PARAMETERS}
+    c = C_DRAG if model == physics.DRAG else 0.0
+    estimators = [est.WaveEstimator(H, model, c, **kw) for kw in (est_kwargs or [{}] * n)]
+    if scales is None:
+        per = [est.signal_scales(H, w["alpha"], w["k"], w["omega"]) for w in waves]
+        scales = {name: np.array([s[name] for s in per]) for name in per[0]}
+    rng = np.random.default_rng(seed)
+    x, z, v = np.array(x0, float), np.array(z0, float), np.zeros(n)
+    target, x_done = z.copy(), np.zeros(n)
+    active, step, observe_s = list(range(n)), 0, 0.0
+    while active and step * DT <= t_max:
+        t = step * DT
+        fx, fz = physics.flow(x, z, t, H, wave["alpha"], wave["k"], wave["omega"], wave["phi"])
+        vel = physics.drifter_velocity(model, v, fx)
+        a = physics.drag_acceleration(v, fx, c) if model == physics.DRAG else np.zeros(n)
+        m = est.add_noise(rng, {"x": x, "z": z, "v": vel, "a": a, "fz": fz}, noise, scales)
+        cols = [m[k].tolist() for k in ("x", "z", "v", "a", "fz")]
+        still = []
+        started = time.perf_counter()
+        for i in active:
+            e = estimators[i]
+            e.observe(t, *(col[i] for col in cols))
+            target[i] = e.target_depth()
+            if e.done:
+                x_done[i] = x[i]
+            else:
+                still.append(i)
+        observe_s += time.perf_counter() - started
+        active = still
+        u = est.depth_keeping_command(m["z"], target, m["fz"], GAIN, M)
+        x, z, v = physics.drifter_step(model, x, z, v, fx, fz, u, DT, H, c)
+        step += 1
+    return estimators, x_done, observe_s
