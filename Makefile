@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup fmus run test bench clean
+.PHONY: setup fmus run test bench readmes clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +25,9 @@ test: fmus
 
 bench: fmus
 	$(BIN)/python benchmarks/run.py
+
+readmes: setup  # fmus/<block>/README.md from the built FMUs (a test checks they are current)
+	$(BIN)/python -m orchestrator.fmu_readme
 
 clean:
 	rm -rf build results $(VENV)

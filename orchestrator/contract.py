@@ -10,6 +10,7 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from .physics import GRADIENT
 from .system import CONTROLLER, OCEAN, VEHICLE
 
 
@@ -23,12 +24,21 @@ class Var:
     meaning: str = ""
 
 
+def _gradient(causality: str) -> tuple[Var, ...]:
+    """The flow's partial derivatives: optional on both sides, connected when both have them
+    (the vehicle then extrapolates the flow over the step: second-order coupling)."""
+    return tuple(Var(name, causality, unit="m/s2" if name.endswith("_dt") else "1/s",
+                     required=False, meaning=f"partial derivative {name[:3]}/{name[4:]} of the flow")
+                 for name in GRADIENT)
+
+
 CONTRACT: dict[str, tuple[Var, ...]] = {
     OCEAN: (
         Var("x", "input", unit="m", meaning="probe position along wave propagation"),
         Var("z", "input", unit="m", meaning="probe height, surface 0, bottom -H"),
         Var("fx", "output", unit="m/s", meaning="horizontal water velocity at (x, z, t)"),
         Var("fz", "output", unit="m/s", meaning="vertical water velocity, positive up"),
+        *_gradient("output"),
         Var("H", "parameter", unit="m", required=False, meaning="water depth"),
         Var("alpha", "parameter", unit="m2/s", required=False, meaning="wave ordering parameter"),
         Var("k", "parameter", unit="rad/m", required=False, meaning="wavenumber"),
@@ -41,6 +51,7 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
         Var("fx", "input", unit="m/s", meaning="horizontal water velocity at the vehicle"),
         Var("fz", "input", unit="m/s", meaning="vertical water velocity, positive up"),
         Var("u", "input", unit="m/s", meaning="commanded vertical speed through the water"),
+        *_gradient("input"),
         Var("x", "output", unit="m", meaning="position along wave propagation"),
         Var("z", "output", unit="m", meaning="height, surface 0, bottom -H"),
         Var("v", "output", unit="m/s", meaning="horizontal velocity"),
@@ -61,14 +72,15 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
         Var("u", "output", unit="m/s", meaning="vertical speed command through the water"),
         Var("w", "output", unit="1", required=False, meaning="virtual control"),
         Var("e", "output", unit="1", required=False, meaning="tracking error d - w"),
-        *(Var(n, "parameter", type=t, required=False, meaning=m) for n, t, m in (
-            ("model", "Integer", "drifter model"), ("A", "Real", "virtual-law gain"),
-            ("C", "Real", "depth-law rate"), ("M", "Real", "depth-rate bound"),
-            ("H", "Real", "water depth"), ("alpha", "Real", "wave parameter"),
-            ("k", "Real", "wave parameter"), ("omega", "Real", "wave parameter"),
-            ("phi", "Real", "wave parameter"), ("cd_over_m", "Real", "own drag over mass"),
-            ("has_left", "Boolean", "left neighbour exists"),
-            ("has_right", "Boolean", "right neighbour exists"))),
+        *(Var(n, "parameter", type=t, unit=u, required=False, meaning=m) for n, t, u, m in (
+            ("model", "Integer", "", "drifter model"), ("A", "Real", "1", "virtual-law gain"),
+            ("C", "Real", "1/s", "depth-law rate"), ("M", "Real", "m/s", "depth-rate bound"),
+            ("H", "Real", "m", "water depth"), ("alpha", "Real", "m2/s", "wave parameter"),
+            ("k", "Real", "rad/m", "wave parameter"), ("omega", "Real", "rad/s", "wave parameter"),
+            ("phi", "Real", "rad", "wave parameter"),
+            ("cd_over_m", "Real", "1/s", "own drag over mass"),
+            ("has_left", "Boolean", "", "left neighbour exists"),
+            ("has_right", "Boolean", "", "right neighbour exists"))),
     ),
 }
 
@@ -162,3 +174,11 @@ def check(path: Path, role: str, mapping: dict[str, str] | None = None,
         if found.type != var.type:
             problems.append(f"{label}: variable {shown}: type {found.type}, expected {var.type}")
     return problems
+
+
+def markdown(role: str) -> str:
+    """The role's contract as the table docs/interfaces.md shows (a test keeps the two equal)."""
+    rows = ["| variable | causality | type | unit | required | meaning |", "|---|---|---|---|---|---|"]
+    rows += [f"| `{v.name}` | {v.causality} | {v.type} | {v.unit} | "
+             f"{'yes' if v.required else 'optional'} | {v.meaning} |" for v in CONTRACT[role]]
+    return "\n".join(rows)

@@ -41,6 +41,11 @@ class UnitReal(Real):
 _SHARED_TABLES: dict = {}  # (class, value references -> names, derived) -> the tables, shared
 
 
+_GRADIENT = (("dfx_dx", "d fx / d x", "1/s"), ("dfx_dz", "d fx / d z", "1/s"),
+             ("dfx_dt", "d fx / d t", "m/s2"), ("dfz_dx", "d fz / d x", "1/s"),
+             ("dfz_dz", "d fz / d z", "1/s"), ("dfz_dt", "d fz / d t", "m/s2"))
+
+
 class Slave(Fmi2Slave):
     """Base of the project's slaves: variables by name, batched get/set, outputs kept fresh."""
 
@@ -76,11 +81,21 @@ class Slave(Fmi2Slave):
             self._derived.add(var.value_reference)
 
     def ocean_probe_signals(self):
-        """The ocean role's contract signals (docs/interfaces.md): inputs x, z; outputs fx, fz."""
+        """The ocean role's contract signals (docs/interfaces.md): inputs x, z; outputs fx, fz and
+        the flow's partial derivatives (optional in the contract: they make the coupling second
+        order)."""
         self.input("x", 0.0, "probe position along the wave propagation direction", "m")
         self.input("z", -50.0, "probe height (surface 0, bottom -H)", "m")
         self.output("fx", "horizontal water velocity at (x, z, t)", "m/s")
         self.output("fz", "vertical water velocity at (x, z, t), positive up", "m/s")
+        for name, description, unit in _GRADIENT:
+            self.output(name, description + " at (x, z, t)", unit)
+
+    def gradient_inputs(self):
+        """The vehicle's optional inputs: the flow's partial derivatives at the drifter (0 when
+        nothing is connected: the water velocity is then held over the step)."""
+        for name, description, unit in _GRADIENT:
+            self.input(name, 0.0, description + " at the drifter", unit)
 
     def vehicle_signals(self, v0_note="", state=("x", "z")):
         """The vehicle role's contract: H, x0, z0, v0; inputs fx, fz, u; outputs x, z, v, a

@@ -47,6 +47,10 @@ class Controller:
     epsilon: float = 0.1  #: margin of the theorems' conditions
 
 
+REFERENCE_CONTROL = ("sampled", "continuous")
+COUPLING = ("extrapolated", "held")
+
+
 @dataclass(frozen=True)
 class Simulation:
     step: float = 0.1  #: communication step [s]
@@ -54,6 +58,13 @@ class Simulation:
     record_interval: float = 1.0  #: [s], rounded to a whole number of steps
     tolerance: float = 0.05  #: spread [m] below which the drifters count as met
     reference_substeps: int = 1  #: RK4 steps of the monolithic reference per communication step
+    #: how the reference closes the loop: "sampled" holds each drifter's commands over the
+    #: communication step (as the controller FMU does), "continuous" re-evaluates them at every
+    #: RK4 stage (the paper's continuous-time loop); docs/math.md
+    reference_control: str = "sampled"
+    #: how each vehicle sees the water over a step: "extrapolated" along its path with the flow's
+    #: gradient (second order, when both blocks have it) or "held" (zero-order hold, first order)
+    coupling: str = "extrapolated"
 
     @property
     def n_steps(self) -> int:
@@ -181,6 +192,12 @@ def _validate(m: Mission) -> None:
     s = m.simulation
     _positive("simulation", s, "step", "stop_time", "record_interval", "tolerance",
               "reference_substeps")
+    if s.reference_control not in REFERENCE_CONTROL:
+        raise MissionError(f"simulation.reference_control: expected one of "
+                           f"{list(REFERENCE_CONTROL)}, got {s.reference_control!r}")
+    if s.coupling not in COUPLING:
+        raise MissionError(f"simulation.coupling: expected one of {list(COUPLING)}, "
+                           f"got {s.coupling!r}")
     if s.step > s.stop_time:
         raise MissionError(f"simulation.step: larger than stop_time ({s.step} > {s.stop_time})")
     p = m.plan

@@ -7,7 +7,7 @@ This is the one place the physics lives.  The FMUs bundle a copy of this file (a
 ``drifters_physics``), the master's reference model imports it directly.  It depends on the standard
 library and numpy only, and every function takes Python floats (fast path, ``math``) or numpy arrays
 (vectorised path, used by the reference) alike -- except the ``*_scalar`` functions at the end:
-float-only copies, bit-for-bit equal, of the three the FMUs call at every step.
+float-only copies, bit-for-bit equal, of those the FMUs call at every step.
 """
 from __future__ import annotations
 
@@ -80,6 +80,26 @@ def flow(x, z, t, H, alpha, k, omega, phi):
             -alpha * k * m.sin(q) * m.cos(th))
 
 
+GRADIENT = ("dfx_dx", "dfx_dz", "dfx_dt", "dfz_dx", "dfz_dz", "dfz_dt")  #: flow_gradient's order
+
+
+def flow_gradient(x, z, t, H, alpha, k, omega, phi):
+    """Partial derivatives of flow (1) at (x, z, t), in the order of ``GRADIENT`` [1/s, m/s^2].
+
+    With theta = k x - omega t + phi, q = pi z/H, p = pi/H: dfx/dx = alpha p k cos q cos theta,
+    dfx/dz = -alpha p^2 sin q sin theta, dfx/dt = -alpha p omega cos q cos theta, dfz/dx =
+    alpha k^2 sin q sin theta, dfz/dz = -alpha k p cos q cos theta (= -dfx/dx: divergence free),
+    dfz/dt = -alpha k omega sin q sin theta.
+    """
+    m = _ns(x, z, t)
+    th = k * x - omega * t + phi
+    p = math.pi / H
+    q = p * z
+    cq, sq, ct, st = m.cos(q), m.sin(q), m.cos(th), m.sin(th)
+    return (alpha * p * k * cq * ct, -alpha * p * p * sq * st, -alpha * p * omega * cq * ct,
+            alpha * k * k * sq * st, -alpha * k * p * cq * ct, -alpha * k * omega * sq * st)
+
+
 def transformed_depth(z, H):
     """d = cos(pi z / H): 1 at the surface, 0 at mid-depth, -1 at the bottom."""
     return _ns(z).cos(math.pi * z / H)
@@ -92,23 +112,36 @@ def depth_from_d(d, H):
 
 # --- drifter dynamics (2), (3) over one step with the water velocity held -----------------------
 
-def drifter_step(model, x, z, v, fx, fz, u, dt, H, cd_over_m):
-    """State (x, z, v) after dt with fx, fz, u held constant (zero-order hold), integrated exactly.
+def drifter_step(model, x, z, v, fx, fz, u, dt, H, cd_over_m, rx=0.0, rz=0.0):
+    """State (x, z, v) after dt, the water velocity extrapolated linearly, integrated exactly.
 
-    Lagrangian (3): dx/dt = fx.  Drag (2): dv/dt = -cd_over_m (v - fx), dx/dt = v, so
-    v(dt) = fx + (v - fx) e^(-c dt) and x gains fx dt + (v - fx)(1 - e^(-c dt))/c.
+    Over the step the drifter sees fx + rx tau and fz + rz tau (rx, rz: the flow's rates of change
+    along its path, ``path_rates``; 0 is the zero-order hold, first order in dt; with the rates the
+    coupling is second order) and holds u.  Lagrangian (3): dx/dt = fx.  Drag (2):
+    dv/dt = -cd_over_m (v - fx), dx/dt = v, so with q = v - fx + rx/c,
+    v(dt) = fx + rx dt - rx/c + q e^(-c dt) and x gains fx dt + rx dt^2/2 - rx dt/c + q (1 - e^(-c dt))/c.
     Both: dz/dt = fz + u, and z is held in the water column [-H, 0].
     """
     m = _ns(x, z, v)
+    half = 0.5 * dt * dt
     if model == DRAG:
         decay = m.exp(-cd_over_m * dt)
-        x_new = x + fx * dt + (v - fx) * (1.0 - decay) / cd_over_m
-        v_new = fx + (v - fx) * decay
+        lag = rx / cd_over_m
+        q = v - fx + lag
+        x_new = x + fx * dt + rx * half - lag * dt + q * (1.0 - decay) / cd_over_m
+        v_new = fx + rx * dt - lag + q * decay
     else:
-        x_new = x + fx * dt
-        v_new = fx
-    z_new = m.clip(z + (fz + u) * dt, -H, 0.0)
+        x_new = x + fx * dt + rx * half
+        v_new = fx + rx * dt
+    z_new = m.clip(z + (fz + u) * dt + rz * half, -H, 0.0)
     return x_new, z_new, v_new
+
+
+def path_rates(gradient, vx, vz):
+    """(rx, rz): d/dt of (fx, fz) along a path moving at (vx, vz) [m/s^2], from the flow's
+    partial derivatives ``gradient`` = (dfx/dx, dfx/dz, dfx/dt, dfz/dx, dfz/dz, dfz/dt)."""
+    gxx, gxz, gxt, gzx, gzz, gzt = gradient
+    return gxt + vx * gxx + vz * gxz, gzt + vx * gzx + vz * gzz
 
 
 def drifter_velocity(model, v_state, fx):
@@ -193,23 +226,32 @@ def controller_outputs(model, A, C, M, H, alpha, k, omega, phi, cd_over_m, t,
 # (tests/test_physics.py checks that on random and edge-case inputs).  The generic functions stay
 # the definition; change both together.
 
-def flow_scalar(x, z, t, H, alpha, k, omega, phi, _sin=math.sin, _cos=math.cos, _pi=math.pi):
-    """flow() for floats."""
+def flow_and_gradient_scalar(x, z, t, H, alpha, k, omega, phi, _sin=math.sin, _cos=math.cos,
+                             _pi=math.pi):
+    """(*flow(), *flow_gradient()) for floats, the trigonometry shared."""
     th = k * x - omega * t + phi
-    q = _pi / H * z
-    return alpha * _pi / H * _cos(q) * _sin(th), -alpha * k * _sin(q) * _cos(th)
+    p = _pi / H
+    q = p * z
+    cq, sq, ct, st = _cos(q), _sin(q), _cos(th), _sin(th)
+    return (alpha * _pi / H * cq * st, -alpha * k * sq * ct,
+            alpha * p * k * cq * ct, -alpha * p * p * sq * st, -alpha * p * omega * cq * ct,
+            alpha * k * k * sq * st, -alpha * k * p * cq * ct, -alpha * k * omega * sq * st)
 
 
-def drifter_step_scalar(model, x, z, v, fx, fz, u, dt, H, cd_over_m, _exp=math.exp):
+def drifter_step_scalar(model, x, z, v, fx, fz, u, dt, H, cd_over_m, rx=0.0, rz=0.0,
+                        _exp=math.exp):
     """drifter_step() for floats."""
+    half = 0.5 * dt * dt
     if model == DRAG:
         decay = _exp(-cd_over_m * dt)
-        x_new = x + fx * dt + (v - fx) * (1.0 - decay) / cd_over_m
-        v_new = fx + (v - fx) * decay
+        lag = rx / cd_over_m
+        q = v - fx + lag
+        x_new = x + fx * dt + rx * half - lag * dt + q * (1.0 - decay) / cd_over_m
+        v_new = fx + rx * dt - lag + q * decay
     else:
-        x_new = x + fx * dt
-        v_new = fx
-    z_new = z + (fz + u) * dt
+        x_new = x + fx * dt + rx * half
+        v_new = fx + rx * dt
+    z_new = z + (fz + u) * dt + rz * half
     lo = -H
     z_new = lo if z_new < lo else 0.0 if z_new > 0.0 else z_new  # _Scalar.clip(z, -H, 0)
     return x_new, z_new, v_new
@@ -301,6 +343,24 @@ def flow_two_layer(x, z, t, H, a, z_u, k, omega, phi):
     return (fx_up, fz_up) if upper else (fx_lo, fz_lo)
 
 
+def flow_gradient_two_layer(x, z, t, H, a, z_u, k, omega, phi):
+    """flow_two_layer's partial derivatives, in the order of ``GRADIENT`` (each layer's own:
+    fx jumps at the interface, which no linearisation bridges)."""
+    m = _ns(x, z, t)
+    th = k * x - omega * t + phi
+    s, c = m.sin(th), m.cos(th)
+    z_l = H - z_u
+    upper = z > -z_u
+    au, al = a * omega / z_u, a * omega / z_l
+    up = (au * c, 0.0 * s, -au * omega / k * c, z / z_u * a * omega * k * s, -au * c,
+          -z / z_u * a * omega * omega * s)
+    lo = (-al * c, 0.0 * s, al * omega / k * c, -(z + H) / z_l * a * omega * k * s, al * c,
+          (z + H) / z_l * a * omega * omega * s)
+    if m is _Array:
+        return tuple(np.where(upper, g_up, g_lo) for g_up, g_lo in zip(up, lo))
+    return up if upper else lo
+
+
 def flow_superposition(x, z, t, H, waves):
     """Sum of mode-1 waves (1); ``waves`` is a sequence of (alpha, k, omega, phi)."""
     fx = fz = 0.0
@@ -309,6 +369,15 @@ def flow_superposition(x, z, t, H, waves):
             gx, gz = flow(x, z, t, H, alpha, k, omega, phi)
             fx, fz = fx + gx, fz + gz
     return fx, fz
+
+
+def flow_gradient_superposition(x, z, t, H, waves):
+    """flow_superposition's partial derivatives: the sum of each wave's flow_gradient."""
+    total = (0.0,) * 6
+    for alpha, k, omega, phi in waves:
+        if alpha != 0.0:
+            total = tuple(g + h for g, h in zip(total, flow_gradient(x, z, t, H, alpha, k, omega, phi)))
+    return total
 
 
 def quadratic_drag_step(x, z, v, fx, fz, u, dt, H, cq_over_m):

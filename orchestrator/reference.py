@@ -1,10 +1,14 @@
 """Monolithic closed loop (no FMI): the independent check on the co-simulation.
 
-The same physics and the same mission logic (autonomy.DrifterLogic, one per drifter), but the loop
-is closed in continuous time: each drifter's command is re-evaluated at every RK4 stage from the
-current state (not held over the communication step), with a fixed RK4 step of
-``step / reference_substeps``.  The logic's decisions (estimator samples, consensus, readiness) are
-taken at the communication points, as in the co-simulation, so both see the same samples schedule.
+The same physics and the same mission logic (autonomy.DrifterLogic, one per drifter) in one
+vectorised loop, with the plant integrated by fixed-step RK4 at ``step / reference_substeps``: the
+flow is evaluated along the path at every stage (the co-simulation holds it over the step).  The
+logic's decisions (estimator samples, consensus, readiness) are taken at the communication points,
+as in the co-simulation.  The commands are either held over the step (``reference_control =
+"sampled"``, the default: the digital controller the controller FMU is, so the difference to the
+co-simulation is its coupling error alone) or re-evaluated at every stage from the current state
+(``"continuous"``: the paper's continuous-time loop, so the difference also holds the sampling of
+the controller).
 """
 from __future__ import annotations
 
@@ -34,6 +38,8 @@ class _Loop:
         self.right = np.minimum(np.arange(n) + 1, n - 1)
         self.has_left = (np.arange(n) > 0) * 1.0
         self.has_right = (np.arange(n) < n - 1) * 1.0
+        self.sampled = mission.simulation.reference_control == "sampled"
+        self.held_u = None  # the depth commands of the step (sampled control)
         self.take_snapshot()
 
     def measure(self, t, x, z, vs):
@@ -76,7 +82,7 @@ class _Loop:
 
     def rhs(self, t, x, z, vs):
         v, a, fx, fz = self.measure(t, x, z, vs)
-        u = self.commands(t, x, z, v, a, fz)[0]
+        u = self.held_u if self.sampled else self.commands(t, x, z, v, a, fz)[0]
         dz = fz + u
         held = ((z >= 0.0) & (dz > 0.0)) | ((z <= -self.H) & (dz < 0.0))
         if held.any():  # held in the water column
@@ -101,6 +107,8 @@ class _Loop:
             l, r = max(i - 1, 0), min(i + 1, n - 1)
             logic.advance(t, h, x[i], z[i], v[i], a[i], fz[i], x[l], x[r], before[l], before[r])
         self.take_snapshot()
+        if self.sampled:
+            self.held_u = self.commands(t, x, z, v, a, fz)[0]
 
 
 def simulate(mission: Mission, progress=None, recorder: Recorder | None = None) -> Results:

@@ -6,18 +6,19 @@ instances, and each ``set`` first copies its connected values.
 
 Call order per communication step t_n -> t_n + h (all values at t_n are fresh, none is stale):
 
-1. ocean_i   set x, z;            get fx, fz       (flow at the drifter at t_n)
-2. vehicle_i set fx, fz;          get v, a         (feedthrough: Lagrangian v = fx, drag a)
+1. ocean_i   set x, z;            get fx, fz, grad (flow and its partial derivatives at t_n)
+2. vehicle_i set fx, fz, grad;    get v, a         (feedthrough: Lagrangian v = fx, drag a)
 3. ctrl_i    set own and neighbours' signals; get u, w, e and its broadcast (phase, estimates, ...)
    -- the master records t_n here --
-4. vehicle_i set u; doStep;       get x, z         (state at t_n + h, inputs held over the step)
+4. vehicle_i set u; doStep;       get x, z         (state at t_n + h; u held, the flow
+                                                    extrapolated along the path with grad)
 5. ocean_i, ctrl_i doStep                          (advance their clocks / internal state)
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from . import autonomy, estimation
+from . import autonomy, estimation, physics
 from .mission import Mission
 
 OCEAN, VEHICLE, CONTROLLER = "wave_field", "drifter", "controller"
@@ -68,6 +69,7 @@ def build(mission: Mission) -> System:
     # the truth sizes the simulated sensor noise only (docs/estimation.md)
     scales = {f"scale_{k}": v for k, v in
               estimation.signal_scales(w.H, w.alpha, w.k, w.omega).items()}
+    flow = ("fx", "fz", *(physics.GRADIENT if mission.simulation.coupling == "extrapolated" else ()))
     instances, connections = [], []
     for pos, i in enumerate(order):
         start = mission.drifters[i]
@@ -87,8 +89,8 @@ def build(mission: Mission) -> System:
         wire = lambda s, d: connections.append(Connection(s, d))  # noqa: E731
         wire((vehicle, "x"), (ocean, "x"))
         wire((vehicle, "z"), (ocean, "z"))
-        wire((ocean, "fx"), (vehicle, "fx"))
-        wire((ocean, "fz"), (vehicle, "fz"))
+        for var in flow:  # the gradient if both sides have it
+            wire((ocean, var), (vehicle, var))
         for var in ("x", "z", "v", "a"):
             wire((vehicle, var), (ctrl, var))
         wire((ocean, "fz"), (ctrl, "fz"))
@@ -110,8 +112,8 @@ def build(mission: Mission) -> System:
 
     schedule = [
         Phase("set", tuple((o, ("x", "z")) for o, _, _ in line)),
-        Phase("get", tuple((o, ("fx", "fz")) for o, _, _ in line)),
-        Phase("set", tuple((v, ("fx", "fz")) for _, v, _ in line)),
+        Phase("get", tuple((o, flow) for o, _, _ in line)),
+        Phase("set", tuple((v, flow) for _, v, _ in line)),
         Phase("get", tuple((v, ("v", "a")) for _, v, _ in line)),
         Phase("set", tuple((c, ctrl_inputs(c)) for _, _, c in line)),
         Phase("get", tuple((c, ("u", "w", "e", *autonomy.BROADCAST)) for _, _, c in line)),

@@ -93,3 +93,9 @@ def test_a_file_that_is_not_an_fmu_is_named(tmp_path, fmus):
     junk.write_text("not a zip")
     res = run_cli(_mission_with_ocean(tmp_path, junk), tmp_path / "out", fmus)
     assert res.returncode == 2 and "not an FMU" in res.stderr
+
+
+def test_the_documented_contract_is_the_checked_one():
+    text = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "interfaces.md").read_text()
+    for role in contract.CONTRACT:
+        assert f"### {role}\n\n{contract.markdown(role)}\n" in text, role

@@ -45,16 +45,28 @@ def test_meeting_point_matches_the_reference(fig2):
     assert abs(run["x"][-1].mean() - ref["x"][-1].mean()) < 0.1
 
 
-def test_cosimulation_converges_to_the_reference_as_the_step_shrinks(fmus):
+def test_cosimulation_converges_to_both_references_as_the_step_shrinks(fmus):
+    """Against the sampled reference (same digital controller, plant integrated along the path)
+    the gap is the coupling error alone, second order with the flow's gradient wired; against the
+    continuous-time loop it also holds the controller's sampling, first order."""
     T = 300.0
     common = [f"simulation.stop_time={T}", "simulation.record_interval=2"]
-    ref = reference.simulate(mission.load(FIG2, [*common, "simulation.step=0.05",
-                                                 "simulation.reference_substeps=4"]))
-    gaps = []
+    continuous = reference.simulate(mission.load(FIG2, [
+        *common, "simulation.step=0.05", "simulation.reference_substeps=4",
+        "simulation.reference_control=continuous"]))
+    to_sampled, to_continuous = [], []
     for h in (0.4, 0.2, 0.1):
-        run = cosim.simulate(mission.load(FIG2, [*common, f"simulation.step={h}"]), fmus)
-        idx = np.searchsorted(ref.times, run.times)
-        assert np.allclose(ref.times[idx], run.times)
-        gaps.append(np.abs(run["x"] - ref["x"][idx]).max())
-    assert gaps[0] > 1.5 * gaps[1] and gaps[1] > 1.5 * gaps[2]
-    assert gaps[2] < 0.05
+        m = mission.load(FIG2, [*common, f"simulation.step={h}"])
+        run, sampled = cosim.simulate(m, fmus), reference.simulate(m)
+        assert np.array_equal(run.times, sampled.times)
+        to_sampled.append(np.abs(run["x"] - sampled["x"]).max())
+        idx = np.searchsorted(continuous.times, run.times)
+        assert np.allclose(continuous.times[idx], run.times)
+        to_continuous.append(np.abs(run["x"] - continuous["x"][idx]).max())
+    for gaps in (to_sampled, to_continuous):
+        assert gaps[0] > 1.5 * gaps[1] and gaps[1] > 1.5 * gaps[2]
+    assert to_continuous[2] < 0.05
+    assert to_sampled[2] < 0.01 and to_sampled[2] < to_continuous[2] / 4
+    held = cosim.simulate(mission.load(FIG2, [*common, "simulation.step=0.1",
+                                              "simulation.coupling=held"]), fmus)
+    assert np.abs(held["x"] - sampled["x"]).max() > 4 * to_sampled[2]  # the gradient's gain

@@ -95,8 +95,10 @@ def _interface(path):
 
 
 def test_wave_probe_has_the_wave_field_interface(foreign_fmus, wave_field_fmu):
+    """Ours less the optional flow gradient: the probe runs with the flow held over the step."""
     ours, foreign = _interface(wave_field_fmu), _interface(foreign_fmus["wave_probe"])
-    assert foreign.keys() == ours.keys()
+    assert set(physics.GRADIENT) <= ours.keys()
+    assert foreign.keys() == ours.keys() - set(physics.GRADIENT)
     for name, (*attrs, start, vr) in foreign.items():
         *our_attrs, our_start, our_vr = ours[name]
         assert (attrs, vr) == (our_attrs, our_vr), name

@@ -42,6 +42,16 @@ def check_mission(m, run):
     return s
 
 
+def check_agreement(a, b):
+    """Co-simulation summary ``a`` against the reference's ``b`` at the same step (issue targets)."""
+    for ea, eb in zip(a["estimates"], b["estimates"]):
+        for p in ("alpha", "k", "omega"):
+            assert ea[p] == pytest.approx(eb[p], rel=1e-6)
+        assert abs(math.remainder(ea["phi"] - eb["phi"], 2 * math.pi)) < 1e-6
+    assert abs(a["meeting_point"]["x"] - b["meeting_point"]["x"]) < 0.1
+    assert abs(a["phase_end_s"]["estimate"] - b["phase_end_s"]["estimate"]) <= 2.0
+
+
 @pytest.fixture(scope="module")
 def fig2(fmus):
     m = mission.load(EXAMPLES / "fig2.toml")
@@ -57,19 +67,15 @@ def test_fig2_whole_mission(fig2):
 
 def test_fig2_reference_runs_the_same_mission(fig2):
     m, run, ref = fig2
-    a, b = run.summary(), check_mission(m, ref)
-    for ea, eb in zip(a["estimates"], b["estimates"]):
-        for p in ("alpha", "k", "omega"):
-            assert ea[p] == pytest.approx(eb[p], rel=1e-6)
-        assert abs(math.remainder(ea["phi"] - eb["phi"], 2 * math.pi)) < 1e-6
-    assert abs(a["meeting_point"]["x"] - b["meeting_point"]["x"]) < 0.1
-    assert abs(a["phase_end_s"]["estimate"] - b["phase_end_s"]["estimate"]) <= 2.0
+    check_agreement(run.summary(), check_mission(m, ref))
 
 
-def test_fig3_whole_mission_with_drag_drifters(fmus):
+def test_fig3_whole_mission_with_drag_drifters_matches_the_reference(fmus):
     m = mission.load(EXAMPLES / "fig3.toml")
     assert m.drifter.model == "drag"
-    check_mission(m, cosim.simulate(m, fmus))
+    a = check_mission(m, cosim.simulate(m, fmus))
+    # 4650 s of rendezvous: 0.58 m apart with the flow held over the step, 0.011 m with its gradient
+    check_agreement(a, check_mission(m, reference.simulate(m)))
 
 
 def test_one_percent_noise_degrades_estimates_gracefully(fmus):

@@ -15,16 +15,18 @@ def same(a, b):
     return np.array(a, dtype=float).tobytes() == np.array(b, dtype=float).tobytes()
 
 
-def test_flow_scalar_is_flow():
+def test_flow_and_gradient_scalar_is_flow_and_flow_gradient():
     rng = np.random.default_rng(10)
     for _ in range(2000):
         x, z, t, phi = (float(rng.uniform(-200, 200)), float(rng.uniform(-H, 0)),
                         float(rng.uniform(0, 2000)), float(rng.uniform(-4, 4)))
         args = (x, z, t, H, ALPHA, K, OMEGA, phi)
-        assert same(physics.flow_scalar(*args), physics.flow(*args))
+        assert same(physics.flow_and_gradient_scalar(*args),
+                    (*physics.flow(*args), *physics.flow_gradient(*args)))
     for z in (0.0, -0.0, -H, -H / 2):
-        assert same(physics.flow_scalar(1.0, z, 0.0, H, ALPHA, K, OMEGA, 0.0),
-                    physics.flow(1.0, z, 0.0, H, ALPHA, K, OMEGA, 0.0))
+        args = (1.0, z, 0.0, H, ALPHA, K, OMEGA, 0.0)
+        assert same(physics.flow_and_gradient_scalar(*args),
+                    (*physics.flow(*args), *physics.flow_gradient(*args)))
 
 
 @pytest.mark.parametrize("model, c", [(physics.LAGRANGIAN, 0.0), (physics.DRAG, 4.0)])
@@ -32,12 +34,14 @@ def test_drifter_step_scalar_is_drifter_step(model, c):
     rng = np.random.default_rng(11)
     cases = [(float(rng.uniform(-100, 100)), float(rng.uniform(-H, 0)), float(rng.normal(0, .3)),
               float(rng.normal(0, .3)), float(rng.normal(0, .3)), float(rng.normal(0, 20)),
-              float(rng.uniform(0.01, 2))) for _ in range(2000)]
-    cases += [(0.0, 0.0, 0.0, 0.0, 0.0, 50.0, 1.0), (0.0, -H, 0.0, 0.0, 0.0, -50.0, 1.0),
-              (0.0, -0.0, 0.0, 0.0, 0.0, 0.0, 1.0)]
-    for x, z, v, fx, fz, u, dt in cases:
+              float(rng.uniform(0.01, 2)), float(rng.normal(0, .01)), float(rng.normal(0, .01)))
+             for _ in range(2000)]
+    cases += [(0.0, 0.0, 0.0, 0.0, 0.0, 50.0, 1.0, 0.0, 0.0), (0.0, -H, 0.0, 0.0, 0.0, -50.0, 1.0, 0.0, 0.0),
+              (0.0, -0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0), (0.0, -1.0, 0.0, 0.0, 0.0, 0.5, 1.0, 0.0, 3.0)]
+    for x, z, v, fx, fz, u, dt, rx, rz in cases:
         args = (model, x, z, v, fx, fz, u, dt, H, c)
-        assert same(physics.drifter_step_scalar(*args), physics.drifter_step(*args))
+        assert same(physics.drifter_step_scalar(*args, rx, rz), physics.drifter_step(*args, rx, rz))
+        assert same(physics.drifter_step_scalar(*args), physics.drifter_step(*args, 0.0, 0.0))
 
 
 @pytest.mark.parametrize("model, c", [(physics.LAGRANGIAN, 0.0), (physics.DRAG, 4.0)])
@@ -61,3 +65,71 @@ def test_controller_outputs_scalar_is_controller_outputs(model, c):
                     xl, vl, al, xr, vr, ar, has_left, has_right)
             assert same(physics.controller_outputs_scalar(*args),
                         physics.controller_outputs(*args)), args
+
+
+WAVES = {  # name -> (flow, flow_gradient, its parameters after (x, z, t, H))
+    "mode-1": (physics.flow, physics.flow_gradient, (ALPHA, K, OMEGA, 0.7)),
+    "two-layer": (physics.flow_two_layer, physics.flow_gradient_two_layer, (5.0, 30.0, K, OMEGA, 0.7)),
+    "superposition": (physics.flow_superposition, physics.flow_gradient_superposition,
+                      (((ALPHA, K, OMEGA, 0.7), (3.0, 2 * K, 0.5 * OMEGA, -1.0)),)),
+}
+
+
+@pytest.mark.parametrize("wave", WAVES)
+def test_flow_gradient_is_the_derivative_of_the_flow(wave):
+    flow, gradient, params = WAVES[wave]
+    rng = np.random.default_rng(13)
+    x, t = rng.uniform(-200, 200, 500), rng.uniform(0, 2000, 500)
+    z = rng.uniform(-H, 0, 500)
+    z = z[np.abs(z + 30.0) > 1e-3]  # away from the two-layer interface
+    x, t = x[:len(z)], t[:len(z)]
+    g = np.array(gradient(x, z, t, H, *params))
+    e = 1e-5
+    numeric = []
+    for fx_or_fz in (0, 1):
+        for dx, dz, dt in ((e, 0, 0), (0, e, 0), (0, 0, e)):
+            hi = flow(x + dx, z + dz, t + dt, H, *params)[fx_or_fz]
+            lo = flow(x - dx, z - dz, t - dt, H, *params)[fx_or_fz]
+            numeric.append((hi - lo) / (2 * e))
+    scale = np.abs(numeric).max()
+    assert scale > 0
+    assert np.abs(g - np.array(numeric)).max() < 1e-6 * scale
+    assert np.abs(g[0] + g[4]).max() < 1e-12 * scale  # dfx/dx + dfz/dz = 0: divergence free
+
+
+def _true_step(model, c, params, x, z, v, t, u, dt, n=2000):
+    """The drifter in the flow along its path (u held), by fine RK4: what drifter_step approximates."""
+    def rhs(tt, s):
+        fx, fz = physics.flow(s[0], s[1], tt, H, *params)
+        return np.array([s[2] if model == physics.DRAG else fx, fz + u,
+                         -c * (s[2] - fx) if model == physics.DRAG else 0.0])
+    s, h = np.array([x, z, v]), dt / n
+    for i in range(n):
+        tt = t + i * h
+        k1 = rhs(tt, s)
+        k2 = rhs(tt + h / 2, s + h / 2 * k1)
+        k3 = rhs(tt + h / 2, s + h / 2 * k2)
+        k4 = rhs(tt + h, s + h * k3)
+        s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return s[:2]
+
+
+@pytest.mark.parametrize("model, c", [(physics.LAGRANGIAN, 0.0), (physics.DRAG, 4.0)])
+def test_the_flow_rates_make_the_step_second_order(model, c):
+    """Local error O(dt^2) with the flow held, O(dt^3) with it extrapolated along the path."""
+    params = (ALPHA, K, OMEGA, 0.7)
+    x, z, v, t, u = 12.0, -30.0, 0.05, 40.0, 0.3
+    errors = {False: [], True: []}
+    for dt in (0.8, 0.4):
+        exact = _true_step(model, c, params, x, z, v, t, u, dt)
+        fx, fz = physics.flow(x, z, t, H, *params)
+        vx = v if model == physics.DRAG else fx
+        rates = physics.path_rates(physics.flow_gradient(x, z, t, H, *params), vx, fz + u)
+        for extrapolated in (False, True):
+            rx, rz = rates if extrapolated else (0.0, 0.0)
+            got = physics.drifter_step(model, x, z, v, fx, fz, u, dt, H, c, rx, rz)
+            errors[extrapolated].append(np.hypot(*(np.array(got[:2]) - exact)))
+    held, extrapolated = (e[0] / e[1] for e in (errors[False], errors[True]))
+    assert 3.0 < held < 5.0  # halving dt quarters the error: second-order local, first-order global
+    assert extrapolated > 6.5  # an eighth: third-order local, second-order global
+    assert errors[True][0] < errors[False][0] / 10

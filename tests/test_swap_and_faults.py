@@ -25,7 +25,9 @@ def mission_with_ocean(tmp_path, fmu, extra="", overrides=()):
 
 @pytest.fixture(scope="module")
 def ours(fmus):
-    return cosim.simulate(mission.load(FIG2), fmus).summary()["meeting_point"]
+    """Our wave_field with the flow held over the step, as it is with a probe without gradient."""
+    m = mission.load(FIG2, ["simulation.coupling=held"])
+    return cosim.simulate(m, fmus).summary()["meeting_point"]
 
 
 @pytest.mark.parametrize("probe, extra", [("wave_probe", ""), ("wave_probe_renamed", RENAMED_MAP)])

@@ -12,6 +12,7 @@ class Drifter(fmu_base.Slave):
                        kind="integer")
         self.parameter("cd_over_m", 0.0, "drag parameter over mass (drag model)", "1/s")
         self.vehicle_signals(" (drag model)")
+        self.gradient_inputs()
         self._vs = 0.0          # velocity state (drag model)
         self._fx_held = None    # the flow held over the last step (Lagrangian a)
         self._last_dt = 0.0
@@ -21,9 +22,13 @@ class Drifter(fmu_base.Slave):
         self.x, self.z, self._vs = self.x0, min(max(self.z0, -self.H), 0.0), self.v0
 
     def advance(self, t, dt):
+        fx, fz = self.fx, self.fz
+        vx, vz = (self._vs if self.model == physics.DRAG else fx), fz + self.u
+        rx, rz = physics.path_rates((self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx,
+                                     self.dfz_dz, self.dfz_dt), vx, vz)
         self.x, self.z, self._vs = physics.drifter_step_scalar(
-            self.model, self.x, self.z, self._vs, self.fx, self.fz, self.u, dt,
-            self.H, self.cd_over_m)
+            self.model, self.x, self.z, self._vs, fx, fz, self.u, dt, self.H, self.cd_over_m,
+            rx, rz)
         self._fx_held, self._last_dt = self.fx, dt
 
     def refresh(self):

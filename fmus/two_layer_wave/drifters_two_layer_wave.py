@@ -17,5 +17,7 @@ class TwoLayerWave(fmu_base.Slave):
         self.ocean_probe_signals()
 
     def refresh(self):
-        self.fx, self.fz = physics.flow_two_layer(self.x, self.z, self._time, self.H, self.a,
-                                                  self.z_u, self.k, self.omega, self.phi)
+        args = (self.x, self.z, self._time, self.H, self.a, self.z_u, self.k, self.omega, self.phi)
+        self.fx, self.fz = physics.flow_two_layer(*args)
+        (self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx, self.dfz_dz,
+         self.dfz_dt) = physics.flow_gradient_two_layer(*args)

@@ -16,5 +16,6 @@ class WaveField(fmu_base.Slave):
         self.ocean_probe_signals()
 
     def refresh(self):
-        self.fx, self.fz = physics.flow_scalar(self.x, self.z, self._time,
-                                               self.H, self.alpha, self.k, self.omega, self.phi)
+        (self.fx, self.fz, self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx, self.dfz_dz,
+         self.dfz_dt) = physics.flow_and_gradient_scalar(
+            self.x, self.z, self._time, self.H, self.alpha, self.k, self.omega, self.phi)

@@ -26,4 +26,7 @@ class WaveSuperposition(fmu_base.Slave):
                             for i in range(1, WAVES + 1))
 
     def refresh(self):
-        self.fx, self.fz = physics.flow_superposition(self.x, self.z, self._time, self.H, self._waves)
+        args = (self.x, self.z, self._time, self.H, self._waves)
+        self.fx, self.fz = physics.flow_superposition(*args)
+        (self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx, self.dfz_dz,
+         self.dfz_dt) = physics.flow_gradient_superposition(*args)
