@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from orchestrator import autonomy, cosim, mission, reference
+from orchestrator import autonomy, cosim, mission, physics, reference
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -76,6 +76,19 @@ def test_fig3_whole_mission_with_drag_drifters_matches_the_reference(fmus):
     a = check_mission(m, cosim.simulate(m, fmus))
     # 4650 s of rendezvous: 0.58 m apart with the flow held over the step, 0.011 m with its gradient
     check_agreement(a, check_mission(m, reference.simulate(m)))
+
+
+@pytest.mark.parametrize("example, model", [
+    ("fig2", ["drifter.model=drag", "drifter.cd_over_m=4", "controller.A=0.2", "controller.C=0.5"]),
+    ("fig3", ["drifter.model=lagrangian", "drifter.cd_over_m=0"])])
+def test_each_set_up_also_runs_with_the_other_drifter_model(fmus, example, model):
+    """Both models on both figures' set-ups (gains that satisfy Theorem 6.4 / 5.4 there)."""
+    m = mission.load(EXAMPLES / f"{example}.toml", model)
+    w, c = m.wave, m.controller
+    A_max, C_min = physics.gain_limits(m.drifter.model_id, c.M, c.epsilon, c.A, w.alpha, w.k,
+                                       w.omega, w.H, m.drifter.cd_over_m)
+    assert c.A <= A_max and c.C >= C_min
+    check_mission(m, cosim.simulate(m, fmus))
 
 
 def test_one_percent_noise_degrades_estimates_gracefully(fmus):
