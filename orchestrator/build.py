@@ -8,8 +8,9 @@ imports the slave class from there: pythonfmu 0.7 compiles and re-executes that 
 instantiation (to find the Fmi2Slave subclass), which for the full controller script cost ~0.5 ms
 per instance; the stub costs a few microseconds and the class and its behaviour are unchanged.
 
-Every bundled module also ships its bytecode (``add_bytecode``), which takes the compiling out of
-the first set-up of every process.
+Every bundled module also ships its bytecode (``add_bytecode``), and each FMU that passes fmpy's
+full validation gets a record of that next to it (``orchestrator/validated.py``): both take fixed
+work out of the set-up of every run.
 """
 from __future__ import annotations
 
@@ -17,6 +18,8 @@ import ast
 import shutil
 import tempfile
 from pathlib import Path
+
+from . import validated
 
 ROOT = Path(__file__).resolve().parents[1]
 FMU_SOURCES = ROOT / "fmus"
@@ -90,9 +93,11 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]
         add_bytecode(Path(built[-1]))
         from fmpy.validation import validate_fmu
 
+        validated.record_path(built[-1]).unlink(missing_ok=True)
         problems = validate_fmu(str(built[-1]))
         if problems:
             raise RuntimeError(f"{built[-1]}: fmpy validation: {'; '.join(problems)}")
+        validated.record(built[-1])  # the check before a run can skip fmpy's validation
     return [Path(p) for p in built]
 
 

@@ -6,6 +6,7 @@ name).  ``check`` returns one line per problem; the master refuses to start if t
 """
 from __future__ import annotations
 
+import functools
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -81,13 +82,61 @@ def platform_binary(model_identifier: str) -> str:
 
 def fmi_version(path: Path) -> str | None:
     """fmiVersion of the FMU's modelDescription.xml, read before any FMI-version-specific parser."""
+    return _peek(path)[0]
+
+
+def _peek(path: Path) -> tuple[str | None, bytes, list[str]]:
+    """(fmiVersion or None if unreadable, modelDescription.xml, member names): one archive opening."""
     import xml.etree.ElementTree as ET
 
     try:
         with zipfile.ZipFile(path) as z:
-            return ET.fromstring(z.read("modelDescription.xml")).get("fmiVersion")
+            xml = z.read("modelDescription.xml")
+            return ET.fromstring(xml).get("fmiVersion"), xml, z.namelist()
     except (zipfile.BadZipFile, KeyError, ET.ParseError):
-        return None
+        return None, b"", []
+
+
+@functools.lru_cache(maxsize=None)
+def _schema(fmi_version: str):
+    """The XML schema fmpy validates a modelDescription of this FMI version against, parsed once
+    (fmpy's read_model_description(validate=True) parses it at every call, ~1 ms)."""
+    import os
+
+    import fmpy.model_description
+    from lxml import etree
+
+    here = os.path.dirname(fmpy.model_description.__file__)
+    name = {"1.0": ("fmi1", "fmiModelDescription.xsd"), "2.0": ("fmi2", "fmi2ModelDescription.xsd")}
+    return etree.XMLSchema(file=os.path.join(here, "schema",
+                                             *name.get(fmi_version, ("fmi3", "fmi3ModelDescription.xsd"))))
+
+
+def read_model_description(path: Path, validate: bool = True):
+    """(fmpy's ModelDescription, problems): with ``validate``, the problems are those of fmpy's
+    read_model_description(validate=True), schema then semantics.  Read once per file version:
+    the contract check and the master share it, and so do the set-ups of one process."""
+    stat = Path(path).stat()
+    return _read_model_description(str(Path(path).resolve()), stat.st_mtime_ns, stat.st_size,
+                                   validate)
+
+
+@functools.lru_cache(maxsize=64)
+def _read_model_description(path: str, _mtime_ns: int, _size: int, validate: bool):
+    from fmpy import read_model_description as fmpy_read
+    from fmpy import validation
+    from lxml import etree
+
+    md = fmpy_read(path, validate=False)
+    if not validate:
+        return md, ()
+    schema = _schema(md.fmiVersion)
+    with zipfile.ZipFile(path) as zf, zf.open("modelDescription.xml") as xml:
+        root = etree.parse(xml).getroot()
+    if not schema.validate(root):
+        return md, tuple(f"{e.level_name} (line {e.line}, column {e.column}): {e.message}"
+                         for e in schema.error_log)
+    return md, tuple(validation.validate_model_description(md))
 
 
 def fmpy_problems(path: Path, names: bool = True) -> list[str]:
@@ -97,17 +146,10 @@ def fmpy_problems(path: Path, names: bool = True) -> list[str]:
 
     if names:
         return validate_fmu(str(path))
-    from fmpy.model_description import ValidationError
-
-    from .master import _read_model_description
-
     try:
-        _read_model_description(Path(path))
-    except ValidationError as exc:
-        return list(exc.problems)
+        return list(read_model_description(path)[1])
     except Exception as exc:
         return [str(exc)]
-    return []
 
 
 def check(path: Path, role: str, mapping: dict[str, str] | None = None,
@@ -115,30 +157,40 @@ def check(path: Path, role: str, mapping: dict[str, str] | None = None,
     """Problems that stop ``path`` from playing ``role`` (empty list: it fits).
 
     ``mapping`` is FMU variable name -> contract name; ``names=False`` skips fmpy's variable-name
-    grammar check (for the FMUs `drifters build` made and validated in full).
+    grammar check (for the FMUs `drifters build` made and validated in full).  fmpy's validation
+    is skipped altogether for an FMU whose build record still matches (``orchestrator/validated``);
+    the contract's own checks always run.
     """
-    from fmpy import read_model_description
+    return examine(path, role, mapping, names)[1]
+
+
+def examine(path: Path, role: str, mapping: dict[str, str] | None = None,
+            names: bool = True) -> tuple[object, list[str]]:
+    """``check``, also returning the model description it read (None if it could not)."""
+    from . import validated as records
 
     label = f"{role} block {Path(path).name}"
     path = Path(path)
     if not path.is_file():
-        return [f"{label}: no such FMU file {path}"]
-    version = fmi_version(path)
+        return None, [f"{label}: no such FMU file {path}"]
+    version, xml, members = _peek(path)
     if version is None:
-        return [f"{label}: not an FMU (no readable modelDescription.xml in a zip archive)"]
+        return None, [f"{label}: not an FMU (no readable modelDescription.xml in a zip archive)"]
     if version != "2.0":
-        return [f"{label}: FMI version {version}, expected 2.0"]
+        return None, [f"{label}: FMI version {version}, expected 2.0"]
+    validated = records.matches(path, xml, members)
     try:
-        md = read_model_description(str(path), validate=False)
+        md, invalid = read_model_description(path, validate=not (validated or names))
     except Exception as exc:
-        return [f"{label}: cannot read modelDescription.xml ({exc})"]
-    problems = [f"{label}: fmpy validation: {p}" for p in fmpy_problems(path, names)]
+        return None, [f"{label}: cannot read modelDescription.xml ({exc})"]
+    if names and not validated:
+        invalid = fmpy_problems(path, names=True)
+    problems = [f"{label}: fmpy validation: {p}" for p in invalid]
     if md.coSimulation is None:
-        return problems + [f"{label}: no co-simulation interface (CoSimulation element missing)"]
+        return md, problems + [f"{label}: no co-simulation interface (CoSimulation element missing)"]
     binary = platform_binary(md.coSimulation.modelIdentifier)
-    with zipfile.ZipFile(path) as z:
-        if binary not in z.namelist():
-            problems.append(f"{label}: no binary for this platform ({binary} missing)")
+    if binary not in members:
+        problems.append(f"{label}: no binary for this platform ({binary} missing)")
     mapping = dict(mapping or {})
     to_fmu = {contract: fmu for fmu, contract in mapping.items()}
     known = {v.name for v in CONTRACT[role]}
@@ -161,4 +213,4 @@ def check(path: Path, role: str, mapping: dict[str, str] | None = None,
                             f"expected {var.causality}")
         if found.type != var.type:
             problems.append(f"{label}: variable {shown}: type {found.type}, expected {var.type}")
-    return problems
+    return md, problems

@@ -47,49 +47,6 @@ class Fault(MasterError):
         self.instance, self.t = instance, t
 
 
-@functools.lru_cache(maxsize=None)
-def _schema(fmi_version: str):
-    """The XML schema fmpy validates a modelDescription of this FMI version against, parsed once
-    (fmpy's read_model_description(validate=True) parses it at every call, ~1 ms)."""
-    import os
-
-    import fmpy.model_description
-    from lxml import etree
-
-    here = os.path.dirname(fmpy.model_description.__file__)
-    name = {"1.0": ("fmi1", "fmiModelDescription.xsd"), "2.0": ("fmi2", "fmi2ModelDescription.xsd")}
-    return etree.XMLSchema(file=os.path.join(here, "schema",
-                                             *name.get(fmi_version, ("fmi3", "fmi3ModelDescription.xsd"))))
-
-
-def _read_model_description(path: Path):
-    """fmpy's read_model_description(path, validate=True): the same schema and semantic checks
-    (read once per file version: the contract check and the loader both ask for it)."""
-    stat = Path(path).stat()
-    return _read_model_description_cached(str(Path(path).resolve()), stat.st_mtime_ns, stat.st_size)
-
-
-@functools.lru_cache(maxsize=64)
-def _read_model_description_cached(path: str, mtime_ns: int, size: int):
-    import zipfile
-
-    from fmpy import validation
-    from fmpy.model_description import ValidationError, read_model_description
-    from lxml import etree
-
-    md = read_model_description(str(path), validate=False)
-    schema = _schema(md.fmiVersion)
-    with zipfile.ZipFile(path) as zf, zf.open("modelDescription.xml") as xml:
-        root = etree.parse(xml).getroot()
-    if not schema.validate(root):
-        raise ValidationError([f"{e.level_name} (line {e.line}, column {e.column}): {e.message}"
-                               for e in schema.error_log])
-    problems = validation.validate_model_description(md)
-    if problems:
-        raise ValidationError(problems)
-    return md
-
-
 def _this_platform_only(member: str) -> bool:
     """Extract filter: skip other platforms' binaries (never loaded here; a third of our FMUs)."""
     from fmpy import platform
@@ -161,10 +118,9 @@ class FMUImage:
 
         from . import contract
 
-        problems = contract.check(block.path, role, block.map, names=not block.built_here)
+        md, problems = contract.examine(block.path, role, block.map, names=not block.built_here)
         if problems:
             raise InterfaceError("\n".join(problems))
-        md = _read_model_description(Path(block.path))
         by_name = {v.name: v for v in md.modelVariables}
         variables = {block.map.get(name, name): v for name, v in by_name.items()}
         for name in block.parameters:

@@ -1,4 +1,5 @@
-"""What `drifters build` puts in each FMU so that set-up does less: bundled bytecode."""
+"""What `drifters build` puts in and next to each FMU so that set-up does less: bundled bytecode
+and a record of the full validation."""
 from __future__ import annotations
 
 import importlib.util
@@ -8,6 +9,9 @@ import zipfile
 from pathlib import Path
 
 from fmpy import extract
+
+from fmu_surgery import altered
+from orchestrator import contract, validated
 
 # Imports the controller's bundled modules from an extracted FMU and prints every file the import
 # had to compile (a .pyc that is missing, or rejected, makes importlib compile the source).
@@ -63,3 +67,38 @@ def test_the_import_uses_the_bytecode_and_recompiles_an_edited_module(fmus, tmp_
     edited, *compiled = _import_from(resources)
     assert edited == "1"  # the stale .pyc was not used
     assert [Path(c).name for c in compiled] == ["slave.py"]
+
+
+# -- the build's validation record (orchestrator/validated.py) -------------------------------------
+
+def _copy(fmu: Path, folder: Path, with_record: bool) -> Path:
+    folder.mkdir()
+    (folder / fmu.name).write_bytes(fmu.read_bytes())
+    if with_record:
+        (folder / (fmu.name + ".validated")).write_bytes(validated.record_path(fmu).read_bytes())
+    return folder / fmu.name
+
+
+def test_a_build_record_lets_the_check_skip_fmpys_validation_only(fmus, tmp_path, monkeypatch):
+    import fmpy.validation
+
+    calls = []
+    monkeypatch.setattr(fmpy.validation, "validate_fmu",
+                        lambda path: calls.append(path) or ["(fmpy ran)"])
+    recorded = _copy(fmus["wave_field"], tmp_path / "recorded", with_record=True)
+    bare = _copy(fmus["wave_field"], tmp_path / "bare", with_record=False)
+    assert contract.check(recorded, "wave_field") == [] and calls == []
+    assert contract.check(bare, "wave_field") == [
+        "wave_field block wave_field.fmu: fmpy validation: (fmpy ran)"] and calls == [str(bare)]
+    # the contract's own checks still run on a recorded FMU
+    assert any("variable x0: missing" in p for p in contract.check(recorded, "drifter"))
+
+
+def test_a_record_does_not_cover_a_changed_description(fmus, tmp_path):
+    ours = fmus["wave_field"]
+    bad = tmp_path / ours.name
+    altered(ours, bad, lambda xml: xml.replace("<fmiModelDescription", '<fmiModelDescription bogus="1"', 1))
+    (tmp_path / (ours.name + ".validated")).write_bytes(validated.record_path(ours).read_bytes())
+    problems = contract.check(bad, "wave_field")
+    assert problems and all("fmpy validation" in p and "bogus" in p for p in problems), problems
+    assert contract.check(ours, "wave_field") == []
