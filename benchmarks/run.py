@@ -15,7 +15,9 @@ Fig. 2 (the whole 1500 s mission, 4 drifters, 12 FMU instances): microseconds pe
 Fleet scaling: N = 4, 16, 64, 256 drifters on a line (x every 20 m, z alternating -95 / -5 m) in
 the Fig. 2 wave for a short stop time: us per FMU step, set-up time per instance (Master.setup wall
 / instances) and peak memory per drifter (peak RSS delta over set-up + run, in a fresh process per
-measurement, after a warm-up run).
+measurement, after a warm-up run).  The set-up is also timed as the first one of a fresh process
+(``--first-setup-worker``: imports of fmpy and the FMUs' modules included), and inside a real
+``drifters run examples/fig2.toml`` (``benchmarks/first_setup.py``).
 
 Every figure is the median over R repeats, and the repeats are interleaved (a, ours, b, c, ... then
 again) so that load on the shared machine hits all of them alike.  Results go to
@@ -333,28 +335,60 @@ def fleet_worker(n: int, stop_time: float) -> dict:
             "peak_rss_kib_per_drifter": (peak - rss0) / n, "peak_reset": reset}
 
 
+def first_setup_worker(n: int) -> dict:
+    """The first set-up in this (fresh) process, before anything else touched an FMU: what a
+    one-off run pays, imports of fmpy, lxml and the FMUs' bundled modules included."""
+    fmus = build.ensure_built()
+    system = system_mod.build(fleet_mission(n, 1.0))
+    master = Master(system, fmus)
+    try:
+        with Clock() as setup:
+            master.setup(0.0, 1.0)
+    finally:
+        master.close()
+    return {"first_setup_ms_per_instance": 1e3 * setup.wall / len(system.instances),
+            "cpu_first_setup_ms_per_instance": 1e3 * setup.cpu / len(system.instances)}
+
+
+def _worker(*args) -> dict:
+    res = subprocess.run([sys.executable, *map(str, args)], capture_output=True, text=True,
+                         check=True)
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
 def bench_fleet(repeats: int, stop_time: float) -> dict:
     runs = {n: [] for n in FLEET_SIZES}
+    cli = []
     for rep in range(repeats):
-        for n in FLEET_SIZES:  # interleaved over sizes
-            res = subprocess.run([sys.executable, __file__, "--fleet-worker", str(n),
-                                  "--fleet-stop", str(stop_time)],
-                                 capture_output=True, text=True, check=True)
-            row = json.loads(res.stdout.strip().splitlines()[-1])
+        for n in FLEET_SIZES:  # interleaved over sizes; each measurement in a fresh process
+            row = {**_worker(__file__, "--fleet-worker", n, "--fleet-stop", stop_time),
+                   **_worker(__file__, "--first-setup-worker", n)}
             runs[n].append(row)
             print(f"  fleet repeat {rep + 1}/{repeats} N={n}: {row['us_per_fmu_step']:.2f} us per "
-                  f"FMU step, set-up {row['setup_ms_per_instance']:.2f} ms per instance, "
+                  f"FMU step, set-up {row['setup_ms_per_instance']:.2f} ms per instance (first in "
+                  f"a fresh process {row['first_setup_ms_per_instance']:.2f}), "
                   f"{row['peak_rss_kib_per_drifter']:.0f} KiB per drifter", flush=True)
+        cli.append(_worker(ROOT / "benchmarks" / "first_setup.py", ROOT / "examples" / "fig2.toml"))
+        print(f"  drifters run examples/fig2.toml, first set-up: {cli[-1]['setup_ms']:.1f} ms "
+              f"({cli[-1]['setup_ms_per_instance']:.2f} ms per instance)", flush=True)
     table = {}
     for n, rows in runs.items():
         table[str(n)] = {k: statistics.median(r[k] for r in rows)
                          for k in ("us_per_fmu_step", "cpu_us_per_fmu_step",
                                    "setup_ms_per_instance", "cpu_setup_ms_per_instance",
-                                   "peak_rss_kib_per_drifter")}
+                                   "first_setup_ms_per_instance",
+                                   "cpu_first_setup_ms_per_instance", "peak_rss_kib_per_drifter")}
         table[str(n)]["fmu_steps"] = rows[0]["fmu_steps"]
     ratio = statistics.median(b["us_per_fmu_step"] / a["us_per_fmu_step"]
                               for a, b in zip(runs[FLEET_SIZES[0]], runs[FLEET_SIZES[-1]]))
     return {"stop_time_s": stop_time, "sizes": table,
+            "cli_fig2_first_setup_ms": statistics.median(r["setup_ms"] for r in cli),
+            "cli_fig2_first_setup_ms_per_instance":
+                statistics.median(r["setup_ms_per_instance"] for r in cli),
+            "setup": "setup_ms_per_instance: Master.setup wall / instances after a 2-drifter "
+                     "warm-up in the same process (imports done, as in a sweep worker); "
+                     "first_setup_ms_per_instance: the first set-up of a fresh process; "
+                     "cli_fig2_first_setup: the same inside `drifters run examples/fig2.toml`",
             f"us_{FLEET_SIZES[-1]}_over_{FLEET_SIZES[0]}": ratio,
             "memory": "peak RSS (VmHWM, reset via /proc/self/clear_refs) minus RSS before set-up,"
                       " per drifter (3 FMU instances), fresh process after a 2-drifter warm-up",
@@ -398,6 +432,9 @@ def targets(fig2: dict | None, fleet: dict | None) -> dict:
         worst = max(v["setup_ms_per_instance"] for v in fleet["sizes"].values())
         out["set-up ms per instance <= 2 (every N)"] = {
             "value": worst, "holds": worst <= TARGETS["setup_ms_per_instance_max"]}
+        first = max(v["first_setup_ms_per_instance"] for v in fleet["sizes"].values())
+        out["the same for the first set-up of a fresh process"] = {
+            "value": first, "holds": first <= TARGETS["setup_ms_per_instance_max"]}
     return out
 
 
@@ -408,9 +445,13 @@ def main() -> None:
     ap.add_argument("--only", choices=("fig2", "fleet"))
     ap.add_argument("--no-write", action="store_true", help="print only, keep results.json")
     ap.add_argument("--fleet-worker", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--first-setup-worker", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.fleet_worker:
         print(json.dumps(fleet_worker(args.fleet_worker, args.fleet_stop)))
+        return
+    if args.first_setup_worker:
+        print(json.dumps(first_setup_worker(args.first_setup_worker)))
         return
 
     fmus = build.ensure_built()
@@ -440,8 +481,12 @@ def main() -> None:
     if fleet:
         for n, row in fleet["sizes"].items():
             print(f"  N={n:>4}: {row['us_per_fmu_step']:.2f} us per FMU step, set-up "
-                  f"{row['setup_ms_per_instance']:.2f} ms per instance, "
+                  f"{row['setup_ms_per_instance']:.2f} ms per instance (first in a fresh process "
+                  f"{row['first_setup_ms_per_instance']:.2f}), "
                   f"{row['peak_rss_kib_per_drifter']:.0f} KiB peak RSS per drifter")
+        print(f"  drifters run examples/fig2.toml, first set-up: "
+              f"{fleet['cli_fig2_first_setup_ms']:.1f} ms "
+              f"({fleet['cli_fig2_first_setup_ms_per_instance']:.2f} ms per instance)")
         key = f"us_{FLEET_SIZES[-1]}_over_{FLEET_SIZES[0]}"
         print(f"  N={FLEET_SIZES[-1]} / N={FLEET_SIZES[0]} us per FMU step = {fleet[key]:.2f}")
     for name, check in result["checks"].items():
