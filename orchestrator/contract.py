@@ -85,16 +85,30 @@ def fmi_version(path: Path) -> str | None:
     return _peek(path)[0]
 
 
-def _peek(path: Path) -> tuple[str | None, bytes, list[str]]:
+def _per_file_version(read):
+    """``read(path, *args)``, cached per file version (resolved path, mtime, size) and process:
+    the contract check, the master and every set-up of a sweep worker share one reading."""
+    cached = functools.lru_cache(maxsize=64)(lambda path, _mtime, _size, *args: read(path, *args))
+
+    @functools.wraps(read)
+    def per_version(path, *args):
+        stat = Path(path).stat()
+        return cached(str(Path(path).resolve()), stat.st_mtime_ns, stat.st_size, *args)
+
+    return per_version
+
+
+@_per_file_version
+def _peek(path: str) -> tuple[str | None, bytes, tuple[str, ...]]:
     """(fmiVersion or None if unreadable, modelDescription.xml, member names): one archive opening."""
     import xml.etree.ElementTree as ET
 
     try:
         with zipfile.ZipFile(path) as z:
             xml = z.read("modelDescription.xml")
-            return ET.fromstring(xml).get("fmiVersion"), xml, z.namelist()
+            return ET.fromstring(xml).get("fmiVersion"), xml, tuple(z.namelist())
     except (zipfile.BadZipFile, KeyError, ET.ParseError):
-        return None, b"", []
+        return None, b"", ()
 
 
 @functools.lru_cache(maxsize=None)
@@ -114,15 +128,12 @@ def _schema(fmi_version: str):
 
 def read_model_description(path: Path, validate: bool = True):
     """(fmpy's ModelDescription, problems): with ``validate``, the problems are those of fmpy's
-    read_model_description(validate=True), schema then semantics.  Read once per file version:
-    the contract check and the master share it, and so do the set-ups of one process."""
-    stat = Path(path).stat()
-    return _read_model_description(str(Path(path).resolve()), stat.st_mtime_ns, stat.st_size,
-                                   validate)
+    read_model_description(validate=True), schema then semantics."""
+    return _read_model_description(path, validate)
 
 
-@functools.lru_cache(maxsize=64)
-def _read_model_description(path: str, _mtime_ns: int, _size: int, validate: bool):
+@_per_file_version
+def _read_model_description(path: str, validate: bool):
     from fmpy import read_model_description as fmpy_read
     from fmpy import validation
     from lxml import etree
