@@ -548,11 +548,14 @@ class WaveEstimator:
         """The per-sample work while holding a depth: append, and the zero-crossing detector, a
         Schmitt trigger on the chosen water velocity with the band +-h (h refreshed per chunk)."""
         app = self._app
-        app[0](t)
-        app[1](x)
-        app[2](z)
-        app[3](fx)
-        app[4](fz)
+        try:
+            app[0](t)
+            app[1](x)
+            app[2](z)
+            app[3](fx)
+            app[4](fz)
+        except BufferError:
+            self._append_to_copies((t, x, z, fx, fz))
         n = self._n
         self._n = n + 1
         y = fz if self._use_fz else fx
@@ -573,6 +576,20 @@ class WaveEstimator:
             self._last_hi = n
         if n + 1 >= self._next_update:
             self._update(t)
+
+    def _append_to_copies(self, sample):
+        """Go on with copies of the sample buffers when one of them cannot grow.
+
+        ``_update`` and ``_crossing`` read the buffers through numpy views that normally die with
+        their call; a sampling profiler that holds the frame a moment longer (a dask worker runs
+        one by default) keeps a view alive, and array.array refuses to resize a buffer that is
+        exported.  Rare, and nobody holds views of the copies, so they grow again."""
+        n = self._n
+        self._buf = tuple(array.array("d", b) for b in self._buf)
+        self._app = tuple(b.append for b in self._buf)
+        for b, value in zip(self._buf, sample):
+            if len(b) == n:  # the appends before the failed one went through
+                b.append(value)
 
     def _update(self, t):
         """Once per chunk of samples (vectorised, so O(1) per sample amortised): the running

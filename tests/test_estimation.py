@@ -308,3 +308,19 @@ def test_consensus_averages_and_wraps_the_phase():
     assert 50 < steps < 200
     with pytest.raises(ValueError):
         est.consensus_iterations(n, 0.6)
+
+
+def test_views_of_the_samples_kept_alive_elsewhere_change_nothing(monkeypatch):
+    # a dask worker's sampling profiler can hold the frame of _update / _crossing, and with it
+    # their numpy views of the sample buffers, past the call (BufferError on the next append)
+    plain = simulate([FIG2], physics.LAGRANGIAN, [0.0], [-10.0])[0]
+    frombuffer, kept = np.frombuffer, []
+
+    def keeping(*args, **kwargs):
+        kept.append(frombuffer(*args, **kwargs))
+        return kept[-1]
+
+    monkeypatch.setattr(np, "frombuffer", keeping)
+    held = simulate([FIG2], physics.LAGRANGIAN, [0.0], [-10.0])[0]
+    assert kept and held.status == est.CONVERGED, (held.status, held.failure)
+    assert held.estimate == plain.estimate and held.t_done == plain.t_done
