@@ -144,9 +144,7 @@ def cmd_sweep(args) -> int:
     with contextlib.ExitStack() as stack:
 
         def connect():  # only if a mission is left to run
-            import logging
-
-            logging.getLogger("distributed").setLevel(logging.CRITICAL)  # we say what went wrong
+            sweep.silence_dask_logs()  # we say what went wrong
             return stack.enter_context(sweep.connect(args.scheduler, args.workers))
 
         try:

@@ -309,6 +309,19 @@ QUIET_WORKERS = {"distributed.admin.tick.interval": "1s",
                  "distributed.admin.system-monitor.interval": "5s"}
 
 
+def silence_dask_logs() -> None:
+    """Dask's loggers off: the command says what went wrong, in one line.  Setting "distributed"
+    alone is not enough: dask's logging config gives some children a level of their own
+    ("distributed.client": warning), and that one logs a traceback when the scheduler is lost."""
+    import logging
+
+    import distributed  # noqa: F401 - sets up its loggers on import
+
+    children = [n for n in logging.root.manager.loggerDict if n.startswith("distributed.")]
+    for name in ("distributed", *children):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
 @contextmanager
 def connect(scheduler: str | None = None, workers: int | None = None, timeout: float = 3.0):
     """A dask Client: to ``scheduler`` (short connect timeout), else on a new LocalCluster of
