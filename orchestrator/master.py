@@ -54,21 +54,6 @@ def _this_platform_only(member: str) -> bool:
     return not member.startswith("binaries/") or member.startswith(f"binaries/{platform}/")
 
 
-_OPENED: set = set()  # versions (path, mtime, size) of the FMU files this process extracted
-
-
-def _extract_filter(path: Path):
-    """``_this_platform_only``, and no bytecode (``__pycache__/*.pyc``) for an FMU file version
-    this process extracted before: the Python modules it bundles were imported then and stay in
-    sys.modules, so nothing reads that bytecode again (~0.7 ms of extraction per FMU)."""
-    stat = Path(path).stat()
-    version = (str(Path(path).resolve()), stat.st_mtime_ns, stat.st_size)
-    if version not in _OPENED:
-        _OPENED.add(version)
-        return _this_platform_only
-    return lambda m: _this_platform_only(m) and not (m.endswith(".pyc") and "/__pycache__/" in m)
-
-
 @functools.lru_cache(maxsize=None)
 def _slave_class():
     """fmpy's FMU2Slave, minus the dlclose in freeInstance (the image closes the library once),
@@ -143,7 +128,7 @@ class FMUImage:
                 raise InterfaceError(f"{role} block {Path(block.path).name}: parameters.{name}: "
                                      f"the FMU has no parameter {name!r}")
         return cls(Path(block.path), role, md,
-                   extract(str(block.path), include=_extract_filter(block.path)), variables, block)
+                   extract(str(block.path), include=_this_platform_only), variables, block)
 
     def new_slave(self, name: str):
         cls = _slave_class()

@@ -98,26 +98,3 @@ def test_many_instances_of_one_fmu(fmus):
     assert [t for t, _ in got] == [0.0, 1.0]
     assert set(got[-1][1]) == set(RECORDED) and got[-1][1]["x"].shape == (40,)
     assert master.steps_done == 3 * 40 * 10
-
-
-def test_a_process_extracts_an_fmus_bytecode_only_the_first_time_and_runs_either_way(fmus, tmp_path):
-    import shutil
-    from pathlib import Path
-
-    fresh = {role: shutil.copy(path, tmp_path / Path(path).name) for role, path in fmus.items()}
-    m, s = short()
-    seen = []
-    for _ in range(2):
-        master = Master(s, fresh)
-        try:
-            master.setup(0.0, 2.0)
-            folders = [Path(image.unzipdir) for image in master.images.values()]
-            seen.append([len(list(folder.rglob("__pycache__/*.pyc"))) for folder in folders])
-            records = []
-            master.run(0.1, 20, 5, lambda t, v: records.append(t))
-            assert len(records) == 5
-        finally:
-            master.close()
-        assert not any(folder.exists() for folder in folders)
-    first, second = seen
-    assert all(n > 0 for n in first) and second == [0, 0, 0]
