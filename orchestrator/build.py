@@ -8,9 +8,8 @@ imports the slave class from there: pythonfmu 0.7 compiles and re-executes that 
 instantiation (to find the Fmi2Slave subclass), which for the full controller script cost ~0.5 ms
 per instance; the stub costs a few microseconds and the class and its behaviour are unchanged.
 
-Every bundled module also ships its bytecode (``add_bytecode``), and each FMU that passes fmpy's
-full validation gets a record of that next to it (``orchestrator/validated.py``): both take fixed
-work out of the set-up of every run.
+Each FMU that passes fmpy's full validation gets a record of that next to it
+(``orchestrator/validated.py``), so the check before a run need not repeat that validation.
 """
 from __future__ import annotations
 
@@ -90,7 +89,6 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]
                                           cls=slave_class_name(script)))
             built.append(FmuBuilder.build_FMU(staged, dest=fmu_path(block, directory),
                                               project_files=[core]))
-        add_bytecode(Path(built[-1]))
         from fmpy.validation import validate_fmu
 
         validated.record_path(built[-1]).unlink(missing_ok=True)
@@ -99,34 +97,6 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]
             raise RuntimeError(f"{built[-1]}: fmpy validation: {'; '.join(problems)}")
         validated.record(built[-1])  # the check before a run can skip fmpy's validation
     return [Path(p) for p in built]
-
-
-def add_bytecode(fmu: Path) -> None:
-    """Add a hash-checked .pyc (PEP 552) next to every bundled module, in the FMU itself.
-
-    Each run extracts the FMU into a fresh folder, so CPython's usual mtime-keyed bytecode cache
-    never exists there and the first instance compiled every bundled module (~30 ms per process).
-    A CHECKED_HASH .pyc is valid whatever the extracted file's mtime: the import checks it against
-    a hash of the source, so an edited source is still recompiled.  Another Python version looks
-    for its own cache tag (``__pycache__/<module>.<tag>.pyc``), finds none and compiles as before.
-    """
-    import importlib.util
-    import py_compile
-    import zipfile
-
-    with zipfile.ZipFile(fmu) as z:
-        sources = {n: z.read(n) for n in z.namelist()
-                   if n.startswith("resources/") and n.endswith(".py")}
-    with tempfile.TemporaryDirectory(prefix="drifters_pyc_") as tmp, \
-            zipfile.ZipFile(fmu, "a") as z:
-        for name, source in sources.items():
-            src = Path(tmp) / name
-            src.parent.mkdir(parents=True, exist_ok=True)
-            src.write_bytes(source)
-            pyc = Path(importlib.util.cache_from_source(str(src)))
-            py_compile.compile(str(src), cfile=str(pyc), dfile=name, doraise=True,
-                               invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
-            z.write(pyc, arcname=pyc.relative_to(tmp).as_posix())
 
 
 def _stale(block: str, directory: Path) -> bool:
