@@ -492,7 +492,15 @@ def main() -> None:
     for name, check in result["checks"].items():
         print(f"target {name}: {check['value']:.3g} -> {'holds' if check['holds'] else 'MISSED'}")
     if not args.no_write:
-        (ROOT / "benchmarks" / "results.json").write_text(json.dumps(result, indent=2) + "\n")
+        path = ROOT / "benchmarks" / "results.json"
+        if args.only and path.exists():  # keep the other part's figures, with their own machine
+            previous = json.loads(path.read_text())
+            other = "fleet" if args.only == "fig2" else "fig2"
+            if previous.get(other):
+                result[other] = previous[other]
+                result[f"{other}_machine"] = previous.get(f"{other}_machine", previous["machine"])
+                result["checks"] = {**previous.get("checks", {}), **result["checks"]}
+        path.write_text(json.dumps(result, indent=2) + "\n")
 
 
 if __name__ == "__main__":
