@@ -18,8 +18,8 @@ from orchestrator import sweep
 
 pytest.importorskip("distributed")
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-FIG2 = ROOT / "examples" / "fig2.toml"
+from test_sweep import FIG2, ROOT  # noqa: E402
+
 # 4 missions of ~1.5 s each on one single-threaded worker: the first row arrives long before the
 # last could, so the scheduler dies with missions left
 SWEEP = f"""
