@@ -7,6 +7,9 @@ script pythonfmu loads (``<script>.py``, a module name unique to the block) is a
 imports the slave class from there: pythonfmu 0.7 compiles and re-executes that file at *every*
 instantiation (to find the Fmi2Slave subclass), which for the full controller script cost ~0.5 ms
 per instance; the stub costs a few microseconds and the class and its behaviour are unchanged.
+
+Each FMU that passes fmpy's full validation gets a record of that next to it
+(``orchestrator/validated.py``), so the check before a run need not repeat that validation.
 """
 from __future__ import annotations
 
@@ -14,6 +17,8 @@ import ast
 import shutil
 import tempfile
 from pathlib import Path
+
+from . import validated
 
 ROOT = Path(__file__).resolve().parents[1]
 FMU_SOURCES = ROOT / "fmus"
@@ -86,9 +91,11 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]
                                               project_files=[core]))
         from fmpy.validation import validate_fmu
 
+        validated.record_path(built[-1]).unlink(missing_ok=True)
         problems = validate_fmu(str(built[-1]))
         if problems:
             raise RuntimeError(f"{built[-1]}: fmpy validation: {'; '.join(problems)}")
+        validated.record(built[-1])  # the check before a run can skip fmpy's validation
     return [Path(p) for p in built]
 
 
