@@ -500,6 +500,13 @@ def main() -> None:
                 result[other] = previous[other]
                 result[f"{other}_machine"] = previous.get(f"{other}_machine", previous["machine"])
                 result["checks"] = {**previous.get("checks", {}), **result["checks"]}
+        if path.exists():  # benchmarks/sweep_speedup.py's part, if it ran
+            previous = json.loads(path.read_text())
+            sweep_checks = {k: v for k, v in previous.get("checks", {}).items()
+                            if k.startswith("sweep")}
+            if "sweep" in previous:
+                result["sweep"] = previous["sweep"]
+                result["checks"] = {**result["checks"], **sweep_checks}
         path.write_text(json.dumps(result, indent=2) + "\n")
 
 

@@ -3,11 +3,15 @@
 The cluster is started (and its workers warmed up by one mission each) before the clock starts,
 so the ratio is throughput; start-up is printed apart.  Never run by the tests.
 
-    python benchmarks/sweep_speedup.py [--missions 16] [--workers 2] [--stop-time 1500]
+    python benchmarks/sweep_speedup.py [--missions 16] [--workers 2] [--stop-time 1500] [--no-write]
+
+``make bench`` runs it after ``run.py``; it writes its figures into ``benchmarks/results.json``
+(key ``sweep``, and a line in ``checks``).
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import pathlib
 import sys
@@ -20,11 +24,15 @@ sys.path.insert(0, str(ROOT))
 from orchestrator import build, sweep  # noqa: E402
 
 
+TARGET = 1.8  # issue 5: 2 workers on 2 cores, 16 missions
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--missions", type=int, default=16)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--stop-time", type=float, default=1500.0)
+    p.add_argument("--no-write", action="store_true", help="print only, keep results.json")
     a = p.parse_args()
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="drifters-sweep-bench-"))
     values = [round(0.2 + 0.01 * i, 4) for i in range(a.missions)]
@@ -54,6 +62,19 @@ def main() -> None:
           f"{a.workers} workers {t_parallel:.1f} s (+ {t_start:.1f} s cluster start and warm-up): "
           f"speed-up {t_serial / t_parallel:.2f}x; same results: {same}; load average before "
           f"{load_before[0]:.2f}, after {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    speedup = t_serial / t_parallel
+    print(f"target sweep {a.workers} workers / serial >= {TARGET}: {speedup:.3g} -> "
+          f"{'holds' if speedup >= TARGET else 'MISSED'}")
+    if not a.no_write:
+        path = ROOT / "benchmarks" / "results.json"
+        result = json.loads(path.read_text()) if path.exists() else {}
+        result["sweep"] = {"missions": a.missions, "workers": a.workers, "stop_time_s": a.stop_time,
+                           "serial_s": t_serial, "parallel_s": t_parallel,
+                           "cluster_start_s": t_start, "speedup": speedup, "same_results": same,
+                           "load_average_before": load_before, "load_average_after": os.getloadavg()}
+        result.setdefault("checks", {})[f"sweep {a.workers} workers / serial >= {TARGET}"] = {
+            "value": speedup, "holds": speedup >= TARGET}
+        path.write_text(json.dumps(result, indent=2) + "\n")
 
 
 if __name__ == "__main__":
