@@ -125,7 +125,7 @@ def cmd_reference(args) -> int:
     from .observers.progress import progress_bar
 
     mission = _load(args)
-    recorder, path = _recorder(mission, "reference", args)
+    recorder, path = _recorder(mission, reference.source(mission), args)
     with deferred_sigint() as requested, \
             progress_bar(mission.simulation.n_steps, f"{mission.name} (reference)") as update:
         recorder.should_stop = requested

@@ -111,6 +111,11 @@ class _Loop:
             self.held_u = self.commands(t, x, z, v, a, fz)[0]
 
 
+def source(mission: Mission) -> str:
+    """How the records and summary name this run: which loop the reference closed."""
+    return f"reference, {mission.simulation.reference_control} control"
+
+
 def simulate(mission: Mission, progress=None, recorder: Recorder | None = None) -> Results:
     """Integrate the mission's closed loop monolithically; records as the co-simulation does.
 
@@ -125,7 +130,7 @@ def simulate(mission: Mission, progress=None, recorder: Recorder | None = None) 
     x = np.array([mission.drifters[i].x for i in order], float)
     z = np.clip(np.array([mission.drifters[i].z for i in order], float), -mission.wave.H, 0.0)
     vs = np.array([mission.drifters[i].v for i in order], float)
-    recorder = recorder or Recorder(mission, "reference")
+    recorder = recorder or Recorder(mission, source(mission))
     h = sim.step / sim.reference_substeps
     error, interrupted = "stopped by an unexpected error", False
     try:
