@@ -110,7 +110,7 @@ def depth_from_d(d, H):
     return -H / math.pi * np.arccos(np.clip(d, -1.0, 1.0))
 
 
-# --- drifter dynamics (2), (3) over one step with the water velocity held -----------------------
+# --- drifter dynamics (2), (3) over one step, the water velocity held or extrapolated -----------
 
 def drifter_step(model, x, z, v, fx, fz, u, dt, H, cd_over_m, rx=0.0, rz=0.0):
     """State (x, z, v) after dt, the water velocity extrapolated linearly, integrated exactly.
