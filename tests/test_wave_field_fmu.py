@@ -67,3 +67,27 @@ def test_surface_water_moves_with_sin_of_phase(fmus):
         assert h.get("fx") == pytest.approx(WAVE["alpha"] * math.pi / WAVE["H"])
         h.set(x=x, z=-WAVE["H"])
         assert h.get("fx") == pytest.approx(-WAVE["alpha"] * math.pi / WAVE["H"])
+
+
+def test_gradient_outputs_are_the_derivatives_of_its_own_flow(fmus):
+    """Finite differences of the FMU's fx, fz in x, z and t (t: over a doStep)."""
+    rng = np.random.default_rng(3)
+    e, names = 1e-4, ("dfx_dx", "dfx_dz", "dfx_dt", "dfz_dx", "dfz_dz", "dfz_dt")
+    scale = WAVE["alpha"] * WAVE["k"] * math.pi / WAVE["H"]
+    with Harness(fmus["wave_field"], **WAVE) as h:
+        h.step(23.0)
+        for _ in range(30):
+            x, z = float(rng.uniform(-100, 100)), float(rng.uniform(-99, -1))
+            h.set(x=x, z=z)
+            got = dict(zip(names, h.get(*names)))
+            here = h.get("fx", "fz")
+            h.step(e)
+            later = h.get("fx", "fz")
+            fd = {}
+            for axis, dx, dz in (("x", e, 0.0), ("z", 0.0, e)):
+                h.set(x=x + dx, z=z + dz); hi = h.get("fx", "fz")
+                h.set(x=x - dx, z=z - dz); lo = h.get("fx", "fz")
+                fd[f"dfx_d{axis}"], fd[f"dfz_d{axis}"] = ((a - b) / (2 * e) for a, b in zip(hi, lo))
+            fd["dfx_dt"], fd["dfz_dt"] = ((a - b) / e for a, b in zip(later, here))
+            for name in names:
+                assert got[name] == pytest.approx(fd[name], abs=1e-5 * scale), name
