@@ -8,7 +8,11 @@ as it likes, then ``advance(...)`` once with the signals sampled at t.
 Everything a drifter learns about the others comes from its two line-graph neighbours' broadcasts
 (``Broadcast``), one step old:
 
-- consensus: Laplacian averaging of the neighbours' estimates (estimation.consensus_step);
+- consensus: the exact average of all estimates, in N - 1 steps: partial sums along the line,
+  S_L_i = own_i + S_L_(i-1) and S_R_i = own_i + S_R_(i+1), so the average is
+  (S_L_(i-1) + own_i + S_R_(i+1)) / N (estimation.estimate_terms / average_of_terms: the phase is
+  averaged on the circle). They travel with the "everybody has an estimate" chain, so they are
+  complete when it is (iterative Laplacian averaging needs ~N^2 steps on a line);
 - "everybody has an estimate" / "everybody is ready": two chains along the line, L_i = own_i and
   L_(i-1) (from the left), R_i = own_i and R_(i+1) (from the right); all_i = L_i and R_i;
 - fleet size: hop counts from each end (n_left_i = n_left_(i-1) + 1), so each drifter knows N;
@@ -26,13 +30,14 @@ ESTIMATE, CONSENSUS, RENDEZVOUS, SURFACE, DONE, FAILED = 0, 1, 2, 3, 4, -1
 PHASES = {ESTIMATE: "estimate", CONSENSUS: "consensus", RENDEZVOUS: "rendezvous",
           SURFACE: "surface", DONE: "done", FAILED: "failed"}
 NEVER = 1e300  # "no surfacing time yet"
+SUMS_L = tuple(f"{term}_L" for term in estimation.SUM_TERMS)  # partial sums from the left end
+SUMS_R = tuple(f"{term}_R" for term in estimation.SUM_TERMS)  # ... and from the right end
 BROADCAST = ("alpha_hat", "k_hat", "omega_hat", "phi_hat", "has_estimate", "estimated_L",
-             "estimated_R", "ready_L", "ready_R", "count_L", "count_R", "t_surface", "phase")
+             "estimated_R", "ready_L", "ready_R", "count_L", "count_R", "t_surface", "phase",
+             *SUMS_L, *SUMS_R)
 # what a controller reads of each neighbour's broadcast
-FROM_LEFT = ("alpha_hat", "k_hat", "omega_hat", "phi_hat", "has_estimate", "estimated_L",
-             "ready_L", "count_L", "t_surface")
-FROM_RIGHT = ("alpha_hat", "k_hat", "omega_hat", "phi_hat", "has_estimate", "estimated_R",
-              "ready_R", "count_R", "t_surface")
+FROM_LEFT = ("estimated_L", "ready_L", "count_L", "t_surface", *SUMS_L)
+FROM_RIGHT = ("estimated_R", "ready_R", "count_R", "t_surface", *SUMS_R)
 
 
 @dataclass
@@ -51,6 +56,18 @@ class Broadcast:
     count_R: float = 0.0
     t_surface: float = NEVER
     phase: float = ESTIMATE
+    n_est_L: float = 0.0  # SUMS_L: estimation.SUM_TERMS summed from the left end to here
+    sum_alpha_L: float = 0.0
+    sum_k_L: float = 0.0
+    sum_omega_L: float = 0.0
+    sum_cos_phi_L: float = 0.0
+    sum_sin_phi_L: float = 0.0
+    n_est_R: float = 0.0  # SUMS_R: the same from the right end
+    sum_alpha_R: float = 0.0
+    sum_k_R: float = 0.0
+    sum_omega_R: float = 0.0
+    sum_cos_phi_R: float = 0.0
+    sum_sin_phi_R: float = 0.0
 
 
 @dataclass
@@ -69,8 +86,6 @@ class Settings:
     surface: bool = True  #: False: rendezvous until the end
     wave: tuple = (0.0, 0.0, 0.0, 0.0)  #: (alpha, k, omega, phi), used when estimate is False
     keep_gain: float = 0.5  #: depth keeping: dz/dt = -keep_gain (z - z_target) [1/s]
-    consensus_gain: float = 1.0 / 3.0
-    consensus_reduction: float = 1e-9  #: disagreement shrink factor the consensus phase waits for
     z1: float | None = None  #: estimation depths [m] (None: the estimator chooses)
     z2: float | None = None
 
@@ -91,8 +106,8 @@ class DrifterLogic:
         self.phase_end: dict[int, float] = {}
         self.failure = ""
         self.params = None  # (alpha, k, omega, phi) the laws use
+        self.own_estimate = None  # this drifter's own (alpha, k, omega, phi), before consensus
         self.estimator = None
-        self.consensus_left = None  # steps still to average once everybody has an estimate
         self.met_since = None
         self.z_hold = None
         if s.estimate:
@@ -132,10 +147,21 @@ class DrifterLogic:
         n = int(round(b.count_L + b.count_R)) + 1
         b.estimated_L, b.estimated_R = chain(self.phase >= CONSENSUS, left.estimated_L,
                                              right.estimated_R, s.has_left, s.has_right)
+        own = (estimation.estimate_terms(self.own_estimate) if self.own_estimate is not None
+               else (0.0,) * len(estimation.SUM_TERMS))
+        from_left = [getattr(left, k) if s.has_left else 0.0 for k in SUMS_L]
+        from_right = [getattr(right, k) if s.has_right else 0.0 for k in SUMS_R]
+        for names, other in ((SUMS_L, from_left), (SUMS_R, from_right)):
+            for name, mine, theirs in zip(names, own, other):
+                setattr(b, name, mine + theirs)
         if self.phase == ESTIMATE:
             self._estimate(t, x, z, v, a, fz)
-        elif self.phase == CONSENSUS:
-            self._consensus(t, n, left, right)
+        elif self.phase == CONSENSUS and b.estimated_L and b.estimated_R:
+            # everybody has an estimate, and the neighbours' partial sums hold all of them
+            total = [o + l + r for o, l, r in zip(own, from_left, from_right)]
+            self.params = estimation.average_of_terms(total)
+            self._publish_estimate()
+            self._enter(RENDEZVOUS, t)
         elif self.phase == RENDEZVOUS:
             self._rendezvous(t, h, n, x, xl, xr, left, right)
         elif self.phase == SURFACE and z >= 0.0:
@@ -156,30 +182,13 @@ class DrifterLogic:
         est.observe(t, x, z, v, a, fz)
         if est.status == estimation.CONVERGED:
             e = est.estimate
-            self.params = (e["alpha"], e["k"], e["omega"], e["phi"])
+            self.params = self.own_estimate = (e["alpha"], e["k"], e["omega"], e["phi"])
             self.z_hold = est.target_depth()
             self._publish_estimate()
             self._enter(CONSENSUS, t)
         elif est.status == estimation.FAILED:
             self.failure = est.failure
             self._enter(FAILED, t)
-
-    def _consensus(self, t, n, left: Broadcast, right: Broadcast) -> None:
-        s, b = self.s, self.broadcast
-        use_l = 1.0 if s.has_left and left.has_estimate > 0.5 else 0.0
-        use_r = 1.0 if s.has_right and right.has_estimate > 0.5 else 0.0
-        nbr = lambda q: (q.alpha_hat, q.k_hat, q.omega_hat, q.phi_hat)  # noqa: E731
-        new = estimation.consensus_step(self.params, nbr(left), nbr(right), use_l, use_r,
-                                        s.consensus_gain)
-        self.params = tuple(float(p) for p in new)
-        self._publish_estimate()
-        if self.consensus_left is None and b.estimated_L and b.estimated_R:
-            self.consensus_left = estimation.consensus_iterations(n, s.consensus_gain,
-                                                                  s.consensus_reduction)
-        if self.consensus_left is not None:
-            self.consensus_left -= 1
-            if self.consensus_left <= 0:
-                self._enter(RENDEZVOUS, t)
 
     def _rendezvous(self, t, h, n, x, xl, xr, left: Broadcast, right: Broadcast) -> None:
         s, b = self.s, self.broadcast

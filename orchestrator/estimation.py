@@ -14,7 +14,7 @@ turn, times one period at each from the zero crossings of the water velocity, so
 Lemma 4.2 and refines it by a least-squares fit of (1) to every sample recorded at the held depths.
 It moves itself closer to mid-depth (smaller |r|) when no period completes, and ends in ``failed``
 with a reason when the wave cannot be measured.  Pure helpers: the depth-keeping law, the forward
-and inverse Lemma 4.2 formulas, the fit, the noise model and the consensus step.
+and inverse Lemma 4.2 formulas, the fit, the noise model and the consensus sums.
 
 Standard library, numpy and the sibling module ``physics`` only: this file is bundled into the
 controller FMU next to physics.py.
@@ -362,46 +362,21 @@ def add_noise(rng, signals, level, scales):
 
 # --- consensus along the line graph -------------------------------------------------------------
 
-def estimate_vector(estimate):
-    """The dict {alpha, k, omega, phi} as an array in PARAMETERS order (for consensus_step)."""
-    return np.array([estimate[n] for n in PARAMETERS], float)
+SUM_TERMS = ("n_est", "sum_alpha", "sum_k", "sum_omega", "sum_cos_phi", "sum_sin_phi")
 
 
-def consensus_step(own, left, right, has_left, has_right, gain):
-    """One Laplacian averaging step of the estimates (alpha, k, omega, phi) on the line graph.
-
-    y_i <- y_i - gain (L y)_i, with (L y)_i from physics.line_laplacian; for phi the differences are
-    wrapped to [-pi, pi) first (averaging on the circle), and the result wrapped.  own, left, right:
-    sequences or arrays (..., 4) in PARAMETERS order; has_left / has_right: 1 where that neighbour
-    exists and has an estimate, else 0.  Contracts for 0 < gain <= 1/2 on a line (degree <= 2);
-    keeps the mean of alpha, k, omega, and of phi unwrapped around any one of the phases while they
-    span less than pi.
-    """
-    own, left, right = (np.asarray(a, float) for a in (own, left, right))
-    hl, hr = np.asarray(has_left, float), np.asarray(has_right, float)
-    lap = np.array(physics.line_laplacian(own, left, right, hl[..., None], hr[..., None]), float)
-    lap[..., 3] = physics.line_laplacian(0.0, wrap_angle(left[..., 3] - own[..., 3]),
-                                         wrap_angle(right[..., 3] - own[..., 3]), hl, hr)
-    new = own - gain * lap
-    new[..., 3] = wrap_angle(new[..., 3])
-    return new
+def estimate_terms(params):
+    """What one estimate (alpha, k, omega, phi) adds to the line's partial sums (``SUM_TERMS``):
+    a count, the three parameters, and phi as a unit vector (so the phase averages on the circle)."""
+    alpha, k, omega, phi = params
+    return (1.0, alpha, k, omega, math.cos(phi), math.sin(phi))
 
 
-def consensus_iterations(n, gain, reduction=1e-6):
-    """Steps of ``consensus_step`` that shrink the disagreement of n drifters on a line by
-    ``reduction``: the contraction per step is rho = max over the path Laplacian's nonzero
-    eigenvalues lambda_j = 2 - 2 cos(j pi / n) of |1 - gain lambda_j|.  About n^2 ln(1/reduction) /
-    (gain pi^2) for large n.  gain = 1/2 is the fastest on any line (rho = cos(pi / n)): 5 drifters
-    need 66 steps for 1e-6 (gain 1/3: 102), i.e. 6.6 s at one step per 0.1 s.
-    """
-    if n <= 1:
-        return 0
-    lam = 2.0 - 2.0 * np.cos(np.arange(1, n) * math.pi / n)
-    rho = float(np.max(np.abs(1.0 - gain * lam)))
-    if rho >= 1.0:
-        raise ValueError(f"gain {gain} does not contract on a line of {n} drifters "
-                         f"(need 0 < gain < {2.0 / lam.max():.4g})")
-    return int(math.ceil(math.log(reduction) / math.log(rho)))
+def average_of_terms(total):
+    """The average estimate from summed ``estimate_terms``: the mean of alpha, k, omega, and the
+    direction of the mean unit vector for phi (in (-pi, pi]; the circular mean)."""
+    n, alpha, k, omega, c, s = total
+    return (alpha / n, k / n, omega / n, math.atan2(s, c))
 
 
 # --- the estimator ------------------------------------------------------------------------------

@@ -284,30 +284,36 @@ def test_add_noise_has_the_documented_statistics():
     assert abs(np.mean(out["v"])) < 1e-4 * scales["v"]
 
 
-def test_consensus_averages_and_wraps_the_phase():
-    n = 5
-    rng = np.random.default_rng(4)
+def test_consensus_is_the_exact_average_once_the_line_is_crossed():
+    """40 drifters, neighbours only: all hold the fleet's average after N - 1 steps (the phases
+    straddle +-pi, so their average is the circular mean near pi, not the naive one near 0)."""
+    from orchestrator import autonomy
+
+    n, rng = 40, np.random.default_rng(4)
     y = np.column_stack([10 + rng.normal(0, 0.1, n), 0.06 + rng.normal(0, 1e-3, n),
                          0.006 + rng.normal(0, 1e-4, n),
-                         est.wrap_angle(math.pi + rng.normal(0, 0.05, n))])  # phases straddle +-pi
-    mean = y[:, :3].mean(axis=0)
-    # Laplacian averaging keeps the mean of the phases unwrapped around any one of them
-    kept = est.wrap_angle(y[0, 3] + np.mean(est.wrap_angle(y[:, 3] - y[0, 3])))
-    has_l = np.r_[0.0, np.ones(n - 1)][:, None]
-    has_r = np.r_[np.ones(n - 1), 0.0][:, None]
-    gain = 1.0 / 3.0
-    steps = est.consensus_iterations(n, gain, 1e-6)
-    spread0 = np.ptp(y[:, :3], axis=0)
-    for _ in range(steps):
-        left = np.vstack([y[:1], y[:-1]])
-        right = np.vstack([y[1:], y[-1:]])
-        y = est.consensus_step(y, left, right, has_l[:, 0], has_r[:, 0], gain)
-    assert np.allclose(y[:, :3].mean(axis=0), mean, rtol=1e-12)  # the average is kept
-    assert np.all(np.ptp(y[:, :3], axis=0) < 3e-6 * spread0)  # and everyone reaches it
-    assert np.all(np.abs(est.wrap_angle(y[:, 3] - kept)) < 1e-5)  # near +-pi, not near 0
-    assert 50 < steps < 200
-    with pytest.raises(ValueError):
-        est.consensus_iterations(n, 0.6)
+                         est.wrap_angle(math.pi + rng.normal(0, 0.05, n))])
+    logics = [autonomy.DrifterLogic(autonomy.Settings(
+        model=0, H=H, cd_over_m=0.0, A=0.3, C=0.2, M=10.0, has_left=i > 0, has_right=i < n - 1))
+        for i in range(n)]
+    for logic, e in zip(logics, y):  # as if each had just finished estimating
+        logic.phase = autonomy.CONSENSUS
+        logic.params = logic.own_estimate = tuple(float(v) for v in e)
+    steps = 0
+    while any(lg.phase == autonomy.CONSENSUS for lg in logics):
+        before = [autonomy.Broadcast(**vars(lg.broadcast)) for lg in logics]
+        for i, logic in enumerate(logics):
+            logic.advance(0.1 * steps, 0.1, 0.0, -50.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                          before[max(i - 1, 0)], before[min(i + 1, n - 1)])
+        steps += 1
+        assert steps <= n
+    got = np.array([lg.params for lg in logics])
+    assert steps >= n - 1  # nobody can know the far end's estimate sooner
+    assert np.abs(got[:, :3] - y[:, :3].mean(axis=0)).max() < 1e-12 * np.abs(y[:, :3]).max()
+    circular = math.atan2(np.sin(y[:, 3]).mean(), np.cos(y[:, 3]).mean())
+    assert np.abs(est.wrap_angle(got[:, 3] - circular)).max() < 1e-12
+    assert abs(abs(circular) - math.pi) < 0.05  # near +-pi
+    assert all(lg.phase == autonomy.RENDEZVOUS for lg in logics)
 
 
 def test_views_of_the_samples_kept_alive_elsewhere_change_nothing(monkeypatch):

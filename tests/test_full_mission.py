@@ -79,7 +79,8 @@ def test_fig3_whole_mission_with_drag_drifters_matches_the_reference(fmus):
 
 
 @pytest.mark.parametrize("example, model", [
-    ("fig2", ["drifter.model=drag", "drifter.cd_over_m=4", "controller.A=0.2", "controller.C=0.5"]),
+    # C = 0.2 as in fig2: the depth law chatters by ~ H C h / 2 pi = 0.32 m (C = 0.5: 0.8 m)
+    ("fig2", ["drifter.model=drag", "drifter.cd_over_m=4", "controller.A=0.15", "controller.C=0.2"]),
     ("fig3", ["drifter.model=lagrangian", "drifter.cd_over_m=0"])])
 def test_each_set_up_also_runs_with_the_other_drifter_model(fmus, example, model):
     """Both models on both figures' set-ups (gains that satisfy Theorem 6.4 / 5.4 there)."""
