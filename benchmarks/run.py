@@ -493,20 +493,17 @@ def main() -> None:
         print(f"target {name}: {check['value']:.3g} -> {'holds' if check['holds'] else 'MISSED'}")
     if not args.no_write:
         path = ROOT / "benchmarks" / "results.json"
-        if args.only and path.exists():  # keep the other part's figures, with their own machine
-            previous = json.loads(path.read_text())
+        previous = json.loads(path.read_text()) if path.exists() else {}
+        if args.only:  # keep the other part's figures, with their own machine
             other = "fleet" if args.only == "fig2" else "fig2"
             if previous.get(other):
                 result[other] = previous[other]
                 result[f"{other}_machine"] = previous.get(f"{other}_machine", previous["machine"])
                 result["checks"] = {**previous.get("checks", {}), **result["checks"]}
-        if path.exists():  # benchmarks/sweep_speedup.py's part, if it ran
-            previous = json.loads(path.read_text())
-            sweep_checks = {k: v for k, v in previous.get("checks", {}).items()
-                            if k.startswith("sweep")}
-            if "sweep" in previous:
-                result["sweep"] = previous["sweep"]
-                result["checks"] = {**result["checks"], **sweep_checks}
+        if "sweep" in previous:  # benchmarks/sweep_speedup.py's part, if it ran
+            result["sweep"] = previous["sweep"]
+            result["checks"] = {**result["checks"], **{k: v for k, v in previous["checks"].items()
+                                                      if k.startswith("sweep")}}
         path.write_text(json.dumps(result, indent=2) + "\n")
 
 

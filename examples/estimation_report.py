@@ -66,14 +66,6 @@ def cost_per_call(wave, model):
     return float(np.median(calls)), max(calls), sum(p["data"][0].size for p in e.phases[-2:])
 
 
-def random_waves(n, seed):
-    rng = np.random.default_rng(seed)
-    waves = [dict(alpha=rng.uniform(2, 20), k=TWO_PI / rng.uniform(20, 200),
-                  omega=TWO_PI / rng.uniform(30, 2000), phi=rng.uniform(-math.pi, math.pi))
-             for _ in range(n)]
-    return waves, rng.uniform(-100, 100, n), rng.uniform(-95, -5, n)
-
-
 def table(title, rows):
     print(f"\n{title}")
     print(f"  {'case':28s} {'n':>3s} {'fail':>4s} {'alpha':>8s} {'k':>8s} {'omega':>8s} "
@@ -107,7 +99,7 @@ def main():
                  for e, w in zip(ests, (FIG2, FIG3))]
         print(f"  Lemma 4.2 alone ({NAMES[model]}): max relative error fig2 {lemma[0]:.1e}, "
               f"fig3 {lemma[1]:.1e}")
-        waves, x0, z0 = random_waves(20, 2024)
+        waves, x0, z0 = depth_keeping.random_waves(20, 2024)
         ests, xd, _ = run(waves, model, x0, z0)
         rows.append((f"20 random waves {NAMES[model]}", [grade(e, w, x) for e, w, x in
                                                           zip(ests, waves, xd)]))
@@ -127,7 +119,7 @@ def main():
                 g3.append(grade(ests[1], FIG3, xd[1]))
             rows += [(f"fig2 {NAMES[model]}", g2), (f"fig3 {NAMES[model]}", g3)]
             if level == 0.01:
-                waves, x0, z0 = random_waves(20, 2024)
+                waves, x0, z0 = depth_keeping.random_waves(20, 2024)
                 ests, xd, _ = run(waves, model, x0, z0, level, 7)
                 rows.append((f"20 random waves {NAMES[model]}",
                              [grade(e, w, x) for e, w, x in zip(ests, waves, xd)]))

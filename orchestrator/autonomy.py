@@ -147,21 +147,10 @@ class DrifterLogic:
         n = int(round(b.count_L + b.count_R)) + 1
         b.estimated_L, b.estimated_R = chain(self.phase >= CONSENSUS, left.estimated_L,
                                              right.estimated_R, s.has_left, s.has_right)
-        own = (estimation.estimate_terms(self.own_estimate) if self.own_estimate is not None
-               else (0.0,) * len(estimation.SUM_TERMS))
-        from_left = [getattr(left, k) if s.has_left else 0.0 for k in SUMS_L]
-        from_right = [getattr(right, k) if s.has_right else 0.0 for k in SUMS_R]
-        for names, other in ((SUMS_L, from_left), (SUMS_R, from_right)):
-            for name, mine, theirs in zip(names, own, other):
-                setattr(b, name, mine + theirs)
         if self.phase == ESTIMATE:
             self._estimate(t, x, z, v, a, fz)
-        elif self.phase == CONSENSUS and b.estimated_L and b.estimated_R:
-            # everybody has an estimate, and the neighbours' partial sums hold all of them
-            total = [o + l + r for o, l, r in zip(own, from_left, from_right)]
-            self.params = estimation.average_of_terms(total)
-            self._publish_estimate()
-            self._enter(RENDEZVOUS, t)
+        elif self.phase == CONSENSUS:
+            self._consensus(t, left, right)
         elif self.phase == RENDEZVOUS:
             self._rendezvous(t, h, n, x, xl, xr, left, right)
         elif self.phase == SURFACE and z >= 0.0:
@@ -189,6 +178,23 @@ class DrifterLogic:
         elif est.status == estimation.FAILED:
             self.failure = est.failure
             self._enter(FAILED, t)
+
+    def _consensus(self, t, left: Broadcast, right: Broadcast) -> None:
+        """Pass the partial sums on; once both chains say everybody has an estimate they hold all
+        of them: take the average.  Nobody reads a drifter's sums before it has an estimate, and
+        they are final once it leaves this phase, so no other phase updates them."""
+        s, b = self.s, self.broadcast
+        own = estimation.estimate_terms(self.own_estimate)
+        from_left = [getattr(left, k) if s.has_left else 0.0 for k in SUMS_L]
+        from_right = [getattr(right, k) if s.has_right else 0.0 for k in SUMS_R]
+        for names, other in ((SUMS_L, from_left), (SUMS_R, from_right)):
+            for name, mine, theirs in zip(names, own, other):
+                setattr(b, name, mine + theirs)
+        if b.estimated_L and b.estimated_R:
+            total = [o + l + r for o, l, r in zip(own, from_left, from_right)]
+            self.params = estimation.average_of_terms(total)
+            self._publish_estimate()
+            self._enter(RENDEZVOUS, t)
 
     def _rendezvous(self, t, h, n, x, xl, xr, left: Broadcast, right: Broadcast) -> None:
         s, b = self.s, self.broadcast

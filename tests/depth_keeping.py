@@ -8,6 +8,7 @@ the inputs held over DT = 0.1 s), and its controller is the loop the FMU runs on
 """
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -16,6 +17,16 @@ from orchestrator import estimation as est
 from orchestrator import physics
 
 H, DT, GAIN, M, C_DRAG = 100.0, 0.1, 0.5, 10.0, 4.0
+
+
+def random_waves(n, seed):
+    """n seeded random waves in the issue's ranges (alpha 2-20, wavelength 20-200 m, period
+    30-2000 s, any phi) and a starting point (x0, z0) for each."""
+    rng = np.random.default_rng(seed)
+    waves = [dict(alpha=rng.uniform(2, 20), k=2 * math.pi / rng.uniform(20, 200),
+                  omega=2 * math.pi / rng.uniform(30, 2000), phi=rng.uniform(-math.pi, math.pi))
+             for _ in range(n)]
+    return waves, rng.uniform(-100, 100, n), rng.uniform(-95, -5, n)
 
 
 def run(waves, model, x0, z0, noise=0.0, seed=0, t_max=30000.0, est_kwargs=None, scales=None):

@@ -38,14 +38,6 @@ def errors(e, wave):
             "phi": abs(est.wrap_angle(g["phi"] - wave["phi"]))}
 
 
-def random_waves(n, seed):
-    rng = np.random.default_rng(seed)
-    waves = [dict(alpha=rng.uniform(2, 20), k=TWO_PI / rng.uniform(20, 200),
-                  omega=TWO_PI / rng.uniform(30, 2000), phi=rng.uniform(-math.pi, math.pi))
-             for _ in range(n)]
-    return waves, rng.uniform(-100, 100, n), rng.uniform(-95, -5, n)
-
-
 # --- the formulas ---------------------------------------------------------------------------
 
 def _rk4_period(wave, z, periods=1):
@@ -183,7 +175,7 @@ def test_fig2_and_fig3_waves_are_recovered(model):
 
 @pytest.mark.parametrize("model", MODELS, ids=["lagrangian", "drag"])
 def test_twenty_random_waves_are_recovered(model):
-    waves, x0, z0 = random_waves(20, seed=2024)
+    waves, x0, z0 = depth_keeping.random_waves(20, seed=2024)
     for i, (e, wave) in enumerate(zip(simulate(waves, model, x0, z0, t_max=40000.0), waves)):
         err = errors(e, wave)
         assert max(err.values()) < 1e-3, (i, wave, err)
