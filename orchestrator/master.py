@@ -238,7 +238,8 @@ class Master:
         """Give every variable used a slot in one buffer; turn phases into ready-made ctypes calls.
 
         Optional contract variables the FMU lacks are left out: their calls shrink, their
-        connections vanish (the input keeps its start value) and their records read NaN.
+        connections vanish (the input keeps its start value) and their records read NaN; outputs
+        that no connection and no record reads are not fetched.
         A compiled phase is ``(gather, calls, stepping, who)``: ``gather`` is the ``(dst, src)``
         index pair that feeds a ``set`` phase its connected values (``buf[dst] = buf[src]``, None
         when no call of the phase needs it: a set whose inputs are one contiguous run of another
@@ -256,15 +257,20 @@ class Master:
         def present(instance: str, var: str) -> bool:
             return var in self.instances[instance].image.variables
 
+        connections = [c for c in self.system.connections if present(*c.src) and present(*c.dst)]
+        # an output nobody reads (its input is missing, e.g. a vehicle without the flow gradient,
+        # or a line end's broadcast) and nobody records is not fetched at all
+        read = {c.src for c in connections} | {k for keys in self.system.records.values()
+                                               for k in keys}
         phases = []  # variables of one call must be contiguous: allocate them call by call
         for phase in self.system.prologue + self.system.schedule:
             calls = []
             for inst, vs in phase.calls:
-                vs = tuple(v for v in vs if present(inst, v))
+                vs = tuple(v for v in vs if present(inst, v)
+                           and (phase.kind != "get" or (inst, v) in read))
                 if phase.kind == "step" or vs:
                     calls.append((inst, vs, tuple(slot(inst, v) for v in vs)))
             phases.append((phase.kind, calls))
-        connections = [c for c in self.system.connections if present(*c.src) and present(*c.dst)]
         for conn in connections:
             slot(*conn.src), slot(*conn.dst)
         self._live_slots = len(slots)
