@@ -90,6 +90,24 @@ def _slave_class():
     return FMU2SharedSlave
 
 
+def _release_python_state(dll) -> None:
+    """Work around pythonfmu 0.7's unload bug before its library is closed.
+
+    Its binary holds the interpreter state in a static shared_ptr that two unload handlers
+    release (the C++ static destructor, then onLibraryUnload -> finalizePythonInterpreter); the
+    second touches freed memory and, depending on the heap layout, aborts the process
+    (docs/foreign_fmus.md).  Calling the exported finalizePythonInterpreter first releases it
+    once and leaves both handlers nothing to do.  Through the CDLL, so the GIL is released while
+    its worker thread is joined.  FMUs not made by pythonfmu do not export it: nothing to do.
+    """
+    try:
+        finalize = dll.finalizePythonInterpreter
+    except AttributeError:
+        return
+    finalize.argtypes, finalize.restype = [], None
+    finalize()
+
+
 @dataclass
 class Block:
     """The FMU playing a role, and how its variable names map to the contract's."""
@@ -144,6 +162,7 @@ class FMUImage:
         """Close the library once (unless an instance failed: it was never freed) and the folder."""
         if self.first is not None and not any(i.failed for i in self.instances):
             try:
+                _release_python_state(self.first.dll)
                 self.first.freeLibrary()
             except Exception:
                 pass

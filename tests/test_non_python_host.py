@@ -54,11 +54,11 @@ def _embedded_env(**extra) -> dict:
     return env
 
 
-def _run(host, fmu, libpython, env, tmp_path):
-    """Run c_host on fmu; returns (CompletedProcess, expected rows)."""
+def _run(host, fmu, libpython, env, tmp_path, folder="unzipped"):
+    """Run c_host on fmu extracted to tmp_path / folder; returns the CompletedProcess."""
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    unzip = extract(str(fmu), unzipdir=str(tmp_path / "unzipped"))
+    unzip = extract(str(fmu), unzipdir=str(tmp_path / folder))
     try:
         args = [str(host), libpython, unzip, md.coSimulation.modelIdentifier, md.guid,
                 repr(STEP), str(N), *(str(vr[n]) for n in ("x", "z", "fx", "fz")), repr(X), repr(Z),
@@ -90,6 +90,17 @@ def test_c_host_runs_wave_field_with_libpython_dlopened_global(c_host, wave_fiel
     run = _run(c_host, wave_field_fmu, str(LIBPYTHON), _embedded_env(), tmp_path)
     assert run.returncode == 0, run.stderr
     _check_rows(run.stdout)
+
+
+@needs_libpython
+def test_c_host_exits_cleanly_whatever_the_extraction_path(c_host, wave_field_fmu, tmp_path):
+    """pythonfmu 0.7's unload handlers release its interpreter state twice; where that aborts
+    depends on the heap layout, which the extraction path's length moves (without the host's
+    finalizePythonInterpreter call one of these lengths aborted every time)."""
+    for extra in range(48):
+        run = _run(c_host, wave_field_fmu, str(LIBPYTHON), _embedded_env(), tmp_path,
+                   folder="u" * (1 + extra))
+        assert run.returncode == 0, (extra, run.stderr)
 
 
 @needs_libpython

@@ -136,5 +136,12 @@ int main(int argc, char **argv) {
     fflush(stdout);
     CALL(terminate(c), "fmi2Terminate");
     free_instance(c);
+    /* pythonfmu 0.7's library keeps its interpreter state in a static shared_ptr that two exit
+       handlers release: the second one touches freed memory (docs/foreign_fmus.md). Releasing it
+       here, once, through the library's own exported finalizePythonInterpreter, leaves both
+       handlers nothing to do. Absent in FMUs not made by pythonfmu. */
+    void (*finalize)(void) = (void (*)(void))dlsym(fmu, "finalizePythonInterpreter");
+    if (finalize)
+        finalize();
     return 0;
 }
