@@ -1,28 +1,85 @@
-"""The `drifters` command line: argument parsing and messages only, no logic."""
+"""The `drifters` command line: argument parsing, messages and the one error boundary; no logic.
+
+Every subcommand ends in ``main``, which turns whatever stopped it into one line on stderr
+(``drifters: error: ...``) and an exit code: 2 for bad input (nothing was run, nothing is left
+behind), 1 for a fault while running (every record made is kept), 128 + the signal for Ctrl-C
+(130), SIGTERM (143) and SIGHUP (129).  ``--debug`` adds the Python traceback.  Only the standard
+library is imported before the signal handlers are in place, so Ctrl-C during start-up is one line
+too.
+"""
 from __future__ import annotations
 
 import argparse
 import contextlib
 import json
+import os
 import sys
 from pathlib import Path
-
-from . import build as fmu_build
-from .mission import MissionError
-from . import mission as mission_mod
 
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 1
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report a Ctrl-C
 
 
+class UsageError(ValueError):
+    """The command line itself is wrong (argparse's complaints): bad input."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse prints usage and a message on two lines: make it one
+        raise UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
+
+
+def _one_line(message) -> str:
+    lines = [" ".join(line.split()) for line in str(message).splitlines()]
+    text = "; ".join(line for line in lines if line) or "(no message)"
+    return text if len(text) <= 4000 else text[:4000] + " ..."
+
+
 def _fail(message: str, code: int = EXIT_BAD_INPUT) -> int:
-    for line in str(message).splitlines() or [""]:
-        print(f"drifters: error: {line}", file=sys.stderr)
+    print(f"drifters: error: {_one_line(message)}", file=sys.stderr)
     return code
 
 
-def _load(args) -> mission_mod.Mission:
+def _classify(exc: BaseException) -> tuple[int, str]:
+    """(exit code, message) of an exception that ended a command."""
+    import errno
+
+    mission = sys.modules.get("orchestrator.mission")
+    master = sys.modules.get("orchestrator.master")
+    if isinstance(exc, UsageError):
+        return EXIT_BAD_INPUT, str(exc)
+    if mission is not None and isinstance(exc, mission.MissionError):
+        return EXIT_BAD_INPUT, str(exc)
+    if master is not None and isinstance(exc, master.InterfaceError):
+        return EXIT_BAD_INPUT, str(exc)
+    if master is not None and isinstance(exc, master.MasterError):
+        return EXIT_RUN_FAILED, str(exc)
+    if isinstance(exc, OSError):
+        where = exc.filename or ""
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+            return EXIT_RUN_FAILED, f"{where}: {exc.strerror or 'no space left on device'}"
+        return EXIT_RUN_FAILED, f"{where + ': ' if where else ''}{exc.strerror or exc}"
+    if isinstance(exc, MemoryError):
+        return EXIT_RUN_FAILED, "out of memory"
+    return EXIT_RUN_FAILED, (f"internal error ({type(exc).__name__}: {_one_line(exc)[:300]}); "
+                             f"run with --debug for the traceback")
+
+
+def _quiet() -> None:
+    """numpy's and matplotlib's warnings are not for the user's stderr (ours are one line)."""
+    import warnings
+
+    warnings.simplefilter("ignore")
+    os.environ["PYTHONWARNINGS"] = "ignore"  # sweep workers, spawned later
+    import numpy as np
+
+    np.seterr(all="ignore")
+
+
+def _load(args):
+    from . import mission as mission_mod
+
     return mission_mod.load(args.mission, args.set or [])
 
 
@@ -37,41 +94,123 @@ def _gain_report(mission) -> dict:
             "A_max": a_max, "C_min": c_min, "satisfied": bool(c.A <= a_max and c.C >= c_min)}
 
 
-def _recorder(mission, source: str, args):
-    """The run's Recorder: streams DIR/trajectories.csv or .nc, keeps a decimated copy for plots."""
-    from .observers.recorder import PLOT_BUDGET_BYTES, Recorder
-    from .observers.writers import CSVSink
+class _Run:
+    """One run's output directory, locked for the run, and its summary.json while it goes:
+    written when the run starts (``"completed": false``) and after each flush of the records,
+    so a run killed outright still says what it was and how far it got."""
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    if args.format == "netcdf":
-        from .observers.netcdf import NetCDFSink
+    def __init__(self, args, mission, source: str, work):
+        from .outdir import OutputDir
 
-        sink = NetCDFSink(out / "trajectories.nc", mission, source,
-                          command=" ".join(["drifters", *args.argv]))
-    else:
-        sink = CSVSink(out / "trajectories.csv", len(mission.drifters))
-    return Recorder(mission, source, [sink], keep=PLOT_BUDGET_BYTES), sink.path
+        self.args, self.mission, self.source, self.work = args, mission, source, work
+        self.out = Path(args.out)
+        self.dir = OutputDir(self.out)
+        self.started = False
+        self._written_at = 0.0
+
+    def recorder(self):
+        """The run's Recorder: streams DIR/trajectories.csv or .nc, keeps a decimated copy."""
+        from .observers.recorder import PLOT_BUDGET_BYTES, Recorder
+        from .observers.writers import CSVSink
+
+        if self.args.format == "netcdf":
+            from .observers.netcdf import NetCDFSink
+
+            sink = NetCDFSink(self.out / "trajectories.nc", self.mission, self.source,
+                              command=" ".join(["drifters", *self.args.argv]))
+        else:
+            sink = CSVSink(self.out / "trajectories.csv", len(self.mission.drifters))
+        self.path = sink.path
+        return Recorder(self.mission, self.source, [sink], keep=PLOT_BUDGET_BYTES,
+                        on_start=self._start, on_flush=self._progress)
+
+    def _status(self, records: int = 0, t_end=None) -> dict:
+        import datetime as dt
+
+        return {"mission": self.mission.name, "source": self.source, "completed": False,
+                "running": True, "error": None, "interrupted": False, "records": records,
+                "t_end_s": t_end, "stop_time_s": self.mission.simulation.stop_time,
+                "pid": os.getpid(), "command": " ".join(["drifters", *self.args.argv]),
+                "started_utc": self._started_utc if self.started else
+                dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+                "estimate": {"fmu_steps": self.work.fmu_steps, "records": self.work.records,
+                             "wall_s": self.work.wall_s}}
+
+    def _start(self) -> None:
+        """The first records are about to be written: the run has started."""
+        from .observers import writers
+        from .outdir import remove_previous
+
+        remove_previous(self.out)  # an earlier run's results would be mistaken for this one's
+        status = self._status()
+        self._started_utc = status["started_utc"]
+        self.started = True
+        writers.write_summary(status, self.out / "summary.json", sync=False)
+
+    def _progress(self, recorder) -> None:
+        import time
+
+        from .observers import writers
+
+        now = time.monotonic()
+        if now - self._written_at < 0.2:
+            return
+        self._written_at = now
+        try:
+            writers.write_summary(self._status(recorder.rows, recorder.last_t),
+                                  self.out / "summary.json", sync=False)
+        except OSError:
+            pass  # the records matter more; a full disk is reported by the sink
+
+    def close(self, failed: BaseException | None) -> None:
+        """Unlock; a run refused before it started leaves no folder it made."""
+        if failed is not None and not self.started and \
+                _classify(failed)[0] == EXIT_BAD_INPUT:
+            self.dir.abandon()
+        self.dir.release()
+
+
+@contextlib.contextmanager
+def _run_dir(args, mission, source: str, work):
+    run = _Run(args, mission, source, work)
+    try:
+        yield run
+    except BaseException as exc:
+        run.close(exc)
+        raise
+    run.close(None)
 
 
 def _finish(results, out: Path, trajectories: Path, extra: dict | None = None,
             animate: bool = False) -> int:
-    """summary.json and plots (not after Ctrl-C: leave quickly), then the closing line."""
-    from .observers import plots, writers
+    """summary.json and plots (not after an interrupt: leave quickly), then the closing line."""
+    from .observers import interrupt, plots, writers
 
     summary = results.summary()
+    summary["running"] = False
     if extra:
         summary.update(extra)
-    writers.write_summary(summary, out / "summary.json")
     if results.interrupted:
-        return _fail(f"interrupted at t = {summary['t_end_s']:g} s; {results.rows} records kept "
-                     f"in {trajectories}", EXIT_INTERRUPTED)
-    if results.rows:
+        summary["signal"] = interrupt.signal_name(interrupt.state["signum"])
+    try:
+        writers.write_summary(summary, out / "summary.json")
+    except OSError:
+        if not results.error:  # a full disk that the records already reported
+            raise
+    if results.interrupted:
+        return _fail(f"interrupted ({summary['signal']}) at t = {summary['t_end_s']:g} s; "
+                     f"{results.rows} records kept in {trajectories}", interrupt.exit_code())
+    if results.rows and not results.error:
         plots.all_plots(results, out)
         if animate:
             from .observers.animation import animate as write_gif
 
             write_gif(results, out / "mission.gif")
+    elif results.rows:
+        try:  # plots of a run that stopped: welcome, but not worth a second error
+            plots.all_plots(results, out)
+        except Exception:  # noqa: BLE001
+            pass
     if results.error:
         return _fail(f"run stopped: {results.error}; {results.rows} records kept in "
                      f"{trajectories}", EXIT_RUN_FAILED)
@@ -99,59 +238,117 @@ def _report(summary: dict, out: Path) -> None:
               f"{summary['surface_spread_m']:.3g} m")
 
 
+def _fmus(args, default: bool = True):
+    from . import build as fmu_build
+
+    if args.fmu_dir:
+        return fmu_build.ensure_built(Path(args.fmu_dir))
+    return fmu_build.ensure_built(fmu_build.DEFAULT_DIR) if default else None
+
+
+def _check_blocks(mission, fmus) -> dict:
+    """Every block's FMU against its role's contract and its parameters, before anything is
+    written or instantiated (the master checks again; the reading is cached)."""
+    from . import contract, cosim
+    from .master import InterfaceError
+
+    blocks = cosim.blocks_for(mission, fmus)
+    problems = []
+    for role, block in blocks.items():
+        problems += contract.check(block.path, role, block.map, names=not block.built_here,
+                                   parameters=block.parameters)
+    if problems:
+        raise InterfaceError("\n".join(problems))
+    return blocks
+
+
 def cmd_run(args) -> int:
-    from . import cosim
+    from . import cosim, limits
     from .observers.interrupt import deferred_sigint
     from .observers.progress import progress_bar
 
     mission = _load(args)
+    work = limits.check(mission, args.allow_long)
     gains = _gain_report(mission)
+    fmus = _fmus(args)
+    _check_blocks(mission, fmus)
     if not gains["satisfied"]:
         print(f"drifters: warning: gains do not satisfy Theorem {gains['theorem']} "
               f"(A = {gains['A']:g} <= A_max = {gains['A_max']:.4g}, C = {gains['C']:g} >= "
               f"C_min = {gains['C_min']:.4g} needed); running anyway", file=sys.stderr)
-    fmus = fmu_build.ensure_built(Path(args.fmu_dir)) if args.fmu_dir else None
-    recorder, path = _recorder(mission, "co-simulation", args)
-    with deferred_sigint() as requested, \
-            progress_bar(mission.simulation.n_steps, mission.name) as update:
-        recorder.should_stop = requested
-        results = cosim.simulate(mission, fmus, progress=update, recorder=recorder)
-    return _finish(results, Path(args.out), path, {"gains": gains}, animate=args.animate)
+    with _run_dir(args, mission, "co-simulation", work) as run:
+        recorder = run.recorder()
+        with deferred_sigint() as requested, \
+                progress_bar(mission.simulation.n_steps, mission.name) as update:
+            recorder.should_stop = requested
+            results = cosim.simulate(mission, fmus, progress=update, recorder=recorder)
+        return _finish(results, run.out, run.path, {"gains": gains}, animate=args.animate)
 
 
 def cmd_reference(args) -> int:
-    from . import reference
+    from . import limits, reference
     from .observers.interrupt import deferred_sigint
     from .observers.progress import progress_bar
 
     mission = _load(args)
-    recorder, path = _recorder(mission, reference.source(mission), args)
-    with deferred_sigint() as requested, \
-            progress_bar(mission.simulation.n_steps, f"{mission.name} (reference)") as update:
-        recorder.should_stop = requested
-        results = reference.simulate(mission, progress=update, recorder=recorder)
-    return _finish(results, Path(args.out), path, animate=args.animate)
+    work = limits.check(mission, args.allow_long, reference=True)
+    source = reference.source(mission)
+    with _run_dir(args, mission, source, work) as run:
+        recorder = run.recorder()
+        with deferred_sigint() as requested, \
+                progress_bar(mission.simulation.n_steps, f"{mission.name} (reference)") as update:
+            recorder.should_stop = requested
+            results = reference.simulate(mission, progress=update, recorder=recorder)
+        return _finish(results, run.out, run.path, animate=args.animate)
 
 
 def cmd_sweep(args) -> int:
-    from . import sweep
+    from . import limits, sweep
+    from .mission import MissionError
+    from .outdir import OutputDir
 
-    plan = sweep.load(args.sweep)  # every mission validated before anything starts
-    if args.workers is not None and args.workers < 1:
-        return _fail(f"--workers: must be >= 1, got {args.workers}")
+    if args.workers is not None and not 1 <= args.workers <= 1024:
+        raise MissionError(f"--workers: must be in [1, 1024], got {args.workers}")
+    plan = sweep.load(args.sweep, allow_long=args.allow_long)  # every mission validated
+    fmus = _fmus(args)
+    missions = sweep.missions(plan)
+    limits.check_sweep_work([limits.check(m, args.allow_long) for m in missions],
+                            f"{plan.path}", args.workers or os.cpu_count() or 1, args.allow_long)
+    checked = set()
+    for m in missions:  # the blocks of every mission, each distinct one once
+        key = tuple((role, str(spec.fmu), spec.map, spec.parameters) for role, spec in m.blocks)
+        if key not in checked:
+            checked.add(key)
+            try:
+                _check_blocks(m, fmus)
+            except Exception as exc:
+                raise type(exc)(f"{plan.path}: mission {m.name}: {exc}") from None
     out = Path(args.out)
-    fmus = fmu_build.ensure_built(Path(args.fmu_dir) if args.fmu_dir else fmu_build.DEFAULT_DIR)
-    with contextlib.ExitStack() as stack:
+    directory = OutputDir(out)
+    started = {"yes": False}
+    try:
+        with contextlib.ExitStack() as stack:
 
-        def connect():  # only if a mission is left to run
-            sweep.silence_dask_logs()  # we say what went wrong
-            return stack.enter_context(sweep.connect(args.scheduler, args.workers))
+            def connect():  # only if a mission is left to run
+                sweep.silence_dask_logs()  # we say what went wrong
+                client = stack.enter_context(sweep.connect(args.scheduler, args.workers))
+                started["yes"] = True
+                return client
 
-        try:
-            outcome = sweep.run(plan, out, connect, fmus, retry_failed=args.retry_failed)
-        except KeyboardInterrupt:
-            return _fail(f"interrupted; finished rows are in {out / 'sweep.csv'}",
-                         EXIT_INTERRUPTED)
+            try:
+                outcome = sweep.run(plan, out, connect, fmus, retry_failed=args.retry_failed)
+            except KeyboardInterrupt as exc:
+                from .observers.interrupt import exit_code, signal_name
+
+                signum = getattr(exc, "signum", None)
+                return _fail(f"interrupted ({signal_name(signum)}); finished rows are in "
+                             f"{out / 'sweep.csv'}", exit_code(signum))
+    except BaseException as exc:
+        if not started["yes"] and _classify(exc)[0] == EXIT_BAD_INPUT:
+            directory.abandon()
+        raise
+    finally:
+        directory.release()
     sweep.plot(plan, outcome.rows, out / "sweep.png")
     ours = [r for r in outcome.rows if r["key"] in {p.key for p in plan.points}]
     failed = sum(1 for r in ours if r["error"])
@@ -167,6 +364,8 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_build(args) -> int:
+    from . import build as fmu_build
+
     for path in fmu_build.build(Path(args.dest)):
         print(path)
     return 0
@@ -174,10 +373,21 @@ def cmd_build(args) -> int:
 
 def cmd_export(args) -> int:
     from . import ssp
+    from .outdir import OutputDir
 
     mission = _load(args)
-    fmus = fmu_build.ensure_built(Path(args.fmu_dir) if args.fmu_dir else fmu_build.DEFAULT_DIR)
-    archive = ssp.export(mission, Path(args.dir), fmus)
+    ssp.check_name(mission)
+    fmus = _fmus(args)
+    blocks = _check_blocks(mission, fmus)
+    directory = OutputDir(args.dir)
+    try:
+        archive = ssp.export(mission, Path(args.dir), fmus, blocks=blocks)
+    except BaseException as exc:
+        if _classify(exc)[0] == EXIT_BAD_INPUT:
+            directory.abandon()
+        raise
+    finally:
+        directory.release()
     errors = ssp.validate(ssp.read_ssd(archive))
     if errors:  # our bug, not the user's input
         return _fail(f"{archive}: SystemStructure.ssd does not validate: {errors[0]}",
@@ -190,9 +400,12 @@ def cmd_export(args) -> int:
 
 
 def cmd_gains(args) -> int:
+    from .outdir import json_safe
+
     report = _gain_report(_load(args))
-    if args.json:
-        print(json.dumps({k: report[k] for k in ("A_max", "C_min", "satisfied")}))
+    if args.json:  # an unbounded limit is null (JSON has no Infinity)
+        print(json.dumps(json_safe({k: report[k] for k in ("A_max", "C_min", "satisfied")}),
+                         allow_nan=False))
     else:
         print(f"Theorem {report['theorem']} with M = {report['M']:g} m/s, epsilon = "
               f"{report['epsilon']:g}: A_max = {report['A_max']:.6g}, C_min(A = {report['A']:g}) = "
@@ -202,7 +415,9 @@ def cmd_gains(args) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="drifters", description=__doc__.splitlines()[0])
+    p = _Parser(prog="drifters", description=__doc__.splitlines()[0])
+    p.add_argument("--debug", action="store_true",
+                   help="print the Python traceback of an error (anywhere on the line)")
     sub = p.add_subparsers(dest="command", required=True)
 
     def mission_args(sp):
@@ -211,13 +426,19 @@ def parser() -> argparse.ArgumentParser:
                         help="override a mission value (repeatable)")
 
     def output_args(sp):
-        sp.add_argument("--out", required=True, help="output directory")
+        sp.add_argument("--out", required=True, help="output directory (one run at a time)")
         sp.add_argument("--format", choices=("csv", "netcdf"), default="csv",
                         help="trajectories.csv (default) or trajectories.nc (CF-1.11 trajectories)")
+
+    def long_args(sp):
+        sp.add_argument("--allow-long", action="store_true",
+                        help="run even if the estimated work is beyond the limits "
+                             "(docs/mission_ranges.md)")
 
     sp = sub.add_parser("run", help="co-simulate a mission on the FMUs")
     mission_args(sp)
     output_args(sp)
+    long_args(sp)
     sp.add_argument("--fmu-dir", help="directory of the FMUs (default: build/fmus, built if needed)")
     sp.add_argument("--animate", action="store_true", help="also write mission.gif")
     sp.set_defaults(func=cmd_run)
@@ -225,6 +446,7 @@ def parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("reference", help="integrate the mission monolithically (no FMI)")
     mission_args(sp)
     output_args(sp)
+    long_args(sp)
     sp.add_argument("--animate", action="store_true", help="also write mission.gif")
     sp.set_defaults(func=cmd_reference)
 
@@ -239,9 +461,12 @@ def parser() -> argparse.ArgumentParser:
                     help="run again the missions whose row has an error")
     sp.add_argument("--fmu-dir", help="directory of the FMUs (default: build/fmus, built if "
                                       "needed); workers must see the same paths")
+    long_args(sp)
     sp.set_defaults(func=cmd_sweep)
 
     sp = sub.add_parser("build", help="build the FMUs")
+    from . import build as fmu_build
+
     sp.add_argument("--dest", default=str(fmu_build.DEFAULT_DIR), help="output directory")
     sp.set_defaults(func=cmd_build)
 
@@ -259,25 +484,38 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = parser()
-    args = p.parse_args(argv)
-    args.argv = list(sys.argv[1:] if argv is None else argv)
-    try:
-        return args.func(args)
-    except KeyboardInterrupt:  # outside a run (set-up, plots): nothing half-written to keep
-        return _fail("interrupted", EXIT_INTERRUPTED)
-    except MissionError as exc:
-        return _fail(str(exc))
-    except OSError as exc:
-        return _fail(f"{getattr(exc, 'filename', '') or ''}: {exc.strerror or exc}")
-    except Exception as exc:  # master errors and the like: one line, never a traceback
-        from .master import InterfaceError, MasterError
+    """Run one command; every way it can end is an exit code and at most one error line."""
+    from .observers.interrupt import handle_signals
 
-        if isinstance(exc, InterfaceError):
-            return _fail(str(exc), EXIT_BAD_INPUT)
-        if isinstance(exc, MasterError):
-            return _fail(str(exc), EXIT_RUN_FAILED)
-        raise
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    handle_signals()
+    try:
+        _quiet()
+        from . import scratch
+
+        scratch.remove_stale()  # FMU folders of runs that were killed
+        args = parser().parse_args([a for a in argv if a != "--debug"])
+        args.argv = argv
+        return args.func(args)
+    except SystemExit as exc:  # --help, --version
+        return exc.code if isinstance(exc.code, int) else 0
+    except KeyboardInterrupt as exc:
+        from .observers.interrupt import exit_code, signal_name, state
+
+        signum = getattr(exc, "signum", None) or state["signum"]
+        if debug:
+            import traceback
+
+            traceback.print_exc()
+        return _fail(f"interrupted ({signal_name(signum)})", exit_code(signum))
+    except BaseException as exc:  # noqa: BLE001 - the one boundary: one line, never a traceback
+        if debug:
+            import traceback
+
+            traceback.print_exc()
+        code, message = _classify(exc)
+        return _fail(message, code)
 
 
 if __name__ == "__main__":

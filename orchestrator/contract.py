@@ -7,6 +7,8 @@ name).  ``check`` returns one line per problem; the master refuses to start if t
 from __future__ import annotations
 
 import functools
+import math
+import re
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -176,7 +178,7 @@ def fmpy_problems(path: Path, names: bool = True) -> list[str]:
 
 
 def check(path: Path, role: str, mapping: dict[str, str] | None = None,
-          names: bool = True) -> list[str]:
+          names: bool = True, parameters: dict | None = None) -> list[str]:
     """Problems that stop ``path`` from playing ``role`` (empty list: it fits).
 
     ``mapping`` is FMU variable name -> contract name; ``names=False`` skips fmpy's variable-name
@@ -184,19 +186,22 @@ def check(path: Path, role: str, mapping: dict[str, str] | None = None,
     is skipped altogether for an FMU whose build record still matches (``orchestrator/validated``);
     the contract's own checks always run.
     """
-    return examine(path, role, mapping, names)[1]
+    return examine(path, role, mapping, names, parameters)[1]
 
 
 def examine(path: Path, role: str, mapping: dict[str, str] | None = None,
-            names: bool = True) -> tuple[object, list[str]]:
+            names: bool = True, parameters: dict | None = None) -> tuple[object, list[str]]:
     """``check``, also returning the model description it read (None if it could not)."""
     from . import validated as records
 
     label = f"{role} block {Path(path).name}"
     path = Path(path)
-    if not path.is_file():
-        return None, [f"{label}: no such FMU file {path}"]
-    version, xml, members = _peek(path)
+    try:
+        if not path.is_file():
+            return None, [f"{label}: no such FMU file {path}"]
+        version, xml, members = _peek(path)
+    except (OSError, RuntimeError, ValueError) as exc:  # a symlink loop, unreadable, ...
+        return None, [f"{label}: cannot read {path} ({getattr(exc, 'strerror', None) or exc})"]
     if version is None:
         return None, [f"{label}: not an FMU (no readable modelDescription.xml in a zip archive)"]
     if version != "2.0":
@@ -214,6 +219,9 @@ def examine(path: Path, role: str, mapping: dict[str, str] | None = None,
     binary = platform_binary(md.coSimulation.modelIdentifier)
     if binary not in members:
         problems.append(f"{label}: no binary for this platform ({binary} missing)")
+    else:
+        problems += [f"{label}: {p}" for p in _archive_problems(path, md, binary, members)]
+    problems += [f"{label}: {p}" for p in _duplicate_references(md)]
     mapping = dict(mapping or {})
     to_fmu = {contract: fmu for fmu, contract in mapping.items()}
     known = {v.name for v in CONTRACT[role]}
@@ -236,7 +244,169 @@ def examine(path: Path, role: str, mapping: dict[str, str] | None = None,
                             f"expected {var.causality}")
         if found.type != var.type:
             problems.append(f"{label}: variable {shown}: type {found.type}, expected {var.type}")
+    problems += [f"{label}: {p}" for p in parameter_problems(md, parameters or {}, mapping)]
     return md, problems
+
+
+#: the first bytes of a shared library, per platform family (fmpy's platform names)
+_LIBRARY_MAGIC = {"linux": (b"\x7fELF",), "win": (b"MZ",),
+                  "darwin": (b"\xcf\xfa\xed\xfe", b"\xce\xfa\xed\xfe", b"\xca\xfe\xba\xbe")}
+_GUID = re.compile(rb"\{?([0-9a-fA-F]{8}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-"
+                   rb"[0-9a-fA-F]{12})\}?")
+
+
+def _archive_problems(path: Path, md, binary: str, members) -> list[str]:
+    """What would crash or fool the host at load: a binary that is not a library for this
+    platform (or fails its CRC), a GUID the binary does not know, a pythonfmu FMU without its
+    resources or slave script (pythonfmu 0.7 dies by SIGSEGV on those)."""
+    from fmpy import platform
+
+    problems = []
+    try:
+        with zipfile.ZipFile(path) as z:
+            data = z.read(binary)  # checks the CRC too
+            magic = next(v for k, v in _LIBRARY_MAGIC.items() if platform.startswith(k))
+            if not data.startswith(magic):
+                problems.append(f"{binary}: not a shared library for this platform "
+                                f"(starts with {data[:4]!r})")
+            guids = {g.decode().lower() for g in _GUID.findall(data)}
+            want = md.guid.strip("{}").lower() if md.guid else ""
+            if guids and want not in guids:
+                problems.append(f"guid {md.guid!r} in modelDescription.xml is not the one its "
+                                f"binary was built with ({sorted(guids)[0]})")
+            if (md.generationTool or "").lower().startswith("pythonfmu"):
+                problems += _pythonfmu_problems(z, members)
+    except (zipfile.BadZipFile, OSError, EOFError, StopIteration, ValueError,
+            NotImplementedError, RuntimeError) as exc:
+        problems.append(f"archive cannot be read ({exc or type(exc).__name__})")
+    except Exception as exc:  # noqa: BLE001 - zlib.error and kin: a damaged archive
+        problems.append(f"archive cannot be read ({type(exc).__name__}: {exc})")
+    return problems
+
+
+def _pythonfmu_problems(z: zipfile.ZipFile, members) -> list[str]:
+    import ast
+
+    if "resources/slavemodule.txt" not in members:
+        return ["a pythonfmu FMU without resources/slavemodule.txt (its slave script's name)"]
+    module = z.read("resources/slavemodule.txt").decode("utf-8", "replace").strip()
+    script = f"resources/{module}.py"
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", module) or script not in members:
+        return [f"a pythonfmu FMU whose slave script {script} is missing"]
+    try:
+        ast.parse(z.read(script))
+    except (SyntaxError, ValueError) as exc:
+        return [f"slave script {script} is not valid Python ({exc})"]
+    return []
+
+
+def _duplicate_references(md) -> list[str]:
+    """Two variables of one type on one valueReference are aliases in FMI 2.0: harmless for
+    locals, but two inputs, outputs or parameters aliased would carry one value as two signals."""
+    seen, problems = {}, []
+    for v in md.modelVariables:
+        if v.causality not in ("input", "output", "parameter"):
+            continue
+        key = (v.type, v.valueReference)
+        if key in seen:
+            problems.append(f"variables {seen[key]} and {v.name} share valueReference "
+                            f"{v.valueReference} ({v.type})")
+        else:
+            seen[key] = v.name
+    return problems
+
+
+_INT32 = (-2**31, 2**31 - 1)
+
+
+def parameter_problems(md, parameters: dict, mapping: dict | None = None) -> list[str]:
+    """Block ``parameters`` against the FMU's declared parameters: name, type, min/max, and for
+    a contract parameter (H, k, ...) the range of the mission key it stands for."""
+    mapping = mapping or {}
+    by_name = {v.name: v for v in md.modelVariables}
+    problems = []
+    for name, value in parameters.items():
+        var = by_name.get(name)
+        where = f"parameters.{name}"
+        if var is None or var.causality != "parameter":
+            problems.append(f"{where}: the FMU has no parameter {name!r}")
+            continue
+        if var.variability == "constant":
+            problems.append(f"{where}: a constant cannot be set")
+            continue
+        shown = repr(value) if len(repr(value)) < 40 else repr(value)[:40] + "..."
+        if var.type == "Boolean":
+            if not isinstance(value, bool):
+                problems.append(f"{where}: expected true or false (Boolean), got {shown}")
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            problems.append(f"{where}: expected a number ({var.type}), got {shown}")
+            continue
+        if var.type == "Integer":
+            if isinstance(value, float) and not value.is_integer():
+                problems.append(f"{where}: expected an integer (Integer), got {shown}")
+                continue
+            try:
+                value = int(value)
+            except (OverflowError, ValueError):
+                problems.append(f"{where}: expected a finite integer, got {shown}")
+                continue
+            lo, hi = _INT32
+        elif var.type == "Real":
+            try:
+                value = float(value)
+            except OverflowError:
+                problems.append(f"{where}: {shown} is too large for a Real")
+                continue
+            if not math.isfinite(value):
+                problems.append(f"{where}: must be finite, got {shown}")
+                continue
+            lo, hi = -math.inf, math.inf
+        else:
+            problems.append(f"{where}: a {var.type} parameter cannot be set from a mission")
+            continue
+        lo = max(lo, _bound(var.min, lo))
+        hi = min(hi, _bound(var.max, hi))
+        if not lo <= value <= hi:
+            problems.append(f"{where}: {shown} is outside [{lo:g}, {hi:g}] (the FMU's "
+                            f"declared {'min/max' if var.min is not None or var.max is not None else 'Integer range'})")
+            continue
+        meaning = _MEANING.get(mapping.get(name, name))
+        if meaning is not None:
+            from .mission import RANGES
+
+            r = RANGES[meaning]
+            if value not in r:
+                problems.append(f"{where}: {shown} is outside {r.text()} {r.unit} "
+                                f"(as {meaning}: {r.why})")
+        if mapping.get(name, name) == "model" and value not in _MODEL_IDS:
+            problems.append(f"{where}: {shown} is not a drifter model (known: "
+                            f"{sorted(_MODEL_IDS)})")
+    return problems
+
+
+#: a block parameter named as a contract parameter means what the mission's key means
+_MEANING = {"H": "wave.H", "alpha": "wave.alpha", "k": "wave.k", "omega": "wave.omega",
+            "phi": "wave.phi", "cd_over_m": "drifter.cd_over_m", "A": "controller.A",
+            "C": "controller.C", "M": "controller.M"}
+
+
+def _model_ids():
+    from .physics import MODELS
+
+    return set(MODELS.values())
+
+
+_MODEL_IDS = _model_ids()
+
+
+def _bound(text, default):
+    if text is None:
+        return default
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return default
 
 
 def markdown(role: str) -> str:

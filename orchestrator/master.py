@@ -19,6 +19,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import math
+import os
 import shutil
 import sys
 from dataclasses import dataclass, field
@@ -136,17 +137,23 @@ class FMUImage:
 
         from . import contract
 
-        md, problems = contract.examine(block.path, role, block.map, names=not block.built_here)
+        from . import scratch
+
+        md, problems = contract.examine(block.path, role, block.map, names=not block.built_here,
+                                        parameters=block.parameters)
         if problems:
             raise InterfaceError("\n".join(problems))
         by_name = {v.name: v for v in md.modelVariables}
         variables = {block.map.get(name, name): v for name, v in by_name.items()}
-        for name in block.parameters:
-            if name not in by_name or by_name[name].causality != "parameter":
-                raise InterfaceError(f"{role} block {Path(block.path).name}: parameters.{name}: "
-                                     f"the FMU has no parameter {name!r}")
-        return cls(Path(block.path), role, md,
-                   extract(str(block.path), include=_this_platform_only), variables, block)
+        # named after this process, so the next `drifters` removes it if this one is killed
+        unzipdir = scratch.new_dir(Path(block.path).stem)
+        try:
+            extract(str(block.path), unzipdir=unzipdir, include=_this_platform_only)
+        except Exception as exc:  # noqa: BLE001 - zip errors of every kind
+            shutil.rmtree(unzipdir, ignore_errors=True)
+            raise InterfaceError(f"{role} block {Path(block.path).name}: cannot extract "
+                                 f"({type(exc).__name__}: {exc})") from None
+        return cls(Path(block.path), role, md, unzipdir, variables, block)
 
     def new_slave(self, name: str):
         cls = _slave_class()
@@ -208,17 +215,31 @@ class Master:
         for role, block in self.blocks.items():
             self.images[role] = FMUImage.open(role, block)
         path_before = list(sys.path)
+        cwd = os.getcwd()  # fmpy changes into the binary's folder to load it, and stays on failure
         try:
             for inst in self.system.instances:
-                self.instances[inst.name] = _Instance(inst.name, self.images[inst.role])
+                image = self.images[inst.role]
+                try:
+                    self.instances[inst.name] = _Instance(inst.name, image)
+                except Exception as exc:  # noqa: BLE001 - dlopen or fmpy's loading
+                    raise InterfaceError(f"{inst.role} block {image.path.name}: cannot load its "
+                                         f"binary ({type(exc).__name__}: {exc})") from None
             for inst in self.system.instances:
                 live = self.instances[inst.name]
-                live.instantiate()
+                try:
+                    live.instantiate()
+                except Exception as exc:  # noqa: BLE001 - NULL from fmi2Instantiate, say
+                    live.failed = True  # never called again (nor freed)
+                    raise InterfaceError(f"{inst.role} block {live.image.path.name}: "
+                                         f"{inst.name} cannot be instantiated "
+                                         f"({type(exc).__name__}: {exc})") from None
                 self._initialise(live, self._parameters(inst, live.image), start_time, stop_time)
         finally:
             # pythonfmu prepends its resources folder at every instantiation: keep one of each
             added = [p for p in dict.fromkeys(sys.path) if p not in path_before]
             sys.path[:] = added + path_before
+            if os.getcwd() != cwd:
+                os.chdir(cwd)
         self._resolve()
 
     @staticmethod

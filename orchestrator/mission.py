@@ -125,6 +125,110 @@ class Mission:
         return replace(self, simulation=replace(self.simulation, step=step))
 
 
+@dataclass(frozen=True)
+class Range:
+    """An admissible interval: ``lo``/``hi`` (None: unbounded), open or closed at each end."""
+    lo: float | None
+    hi: float | None
+    unit: str = ""
+    why: str = ""
+    lo_open: bool = False
+    hi_open: bool = False
+
+    def __contains__(self, value) -> bool:
+        if self.lo is not None and not (value > self.lo if self.lo_open else value >= self.lo):
+            return False
+        return self.hi is None or (value < self.hi if self.hi_open else value <= self.hi)
+
+    def text(self) -> str:
+        lo = "-inf" if self.lo is None else f"{self.lo:g}"
+        hi = "inf" if self.hi is None else f"{self.hi:g}"
+        return f"{'(' if self.lo_open or self.lo is None else '['}{lo}, {hi}" \
+               f"{')' if self.hi_open or self.hi is None else ']'}"
+
+
+#: The admissible range of every number a mission holds, checked before anything starts;
+#: docs/mission_ranges.md is generated from this table (``python -m orchestrator.mission``; a test
+#: keeps it current).  Physically meaningful, not just finite; the paper's examples sit inside
+#: (where they leave the real ocean, ``why`` says so).  Cross-checks between keys are in ``_validate``.
+RANGES: dict[str, Range] = {
+    "wave.H": Range(1.0, 11000.0, "m", "water depth: from a metre to the deepest trench"),
+    "wave.alpha": Range(0.0, 1e4, "m^2/s", "> 0: a wave; the flow speed alpha*max(pi/H, k) must "
+                        f"also stay <= {10:g} m/s (no ocean current is faster)", lo_open=True),
+    "wave.k": Range(1e-6, 10.0, "rad/m", "wavelength 2 pi/k from 0.63 m to 6300 km"),
+    "wave.omega": Range(1e-6, 1.0, "rad/s", "internal waves oscillate below the buoyancy "
+                        "frequency N, at most ~0.05 rad/s at sea; the paper's examples use "
+                        "0.126 rad/s (50 s period) and leave the real ocean there"),
+    "wave.phi": Range(-1e4, 1e4, "rad", "a phase; large values only lose precision"),
+    "drifter.cd_over_m": Range(0.0, 100.0, "1/s", "drag over mass; > 0 for the drag model"),
+    "controller.A": Range(0.0, 1.0, "1", "and A < 1/(1 + epsilon), so that w stays inside (-1, 1) (ERRATA 7)",
+                          lo_open=True, hi_open=True),
+    "controller.C": Range(0.0, 100.0, "1/s", "depth-law convergence rate", lo_open=True),
+    "controller.M": Range(0.0, 100.0, "m/s", "depth-rate bound; buoyancy-driven vehicles move "
+                          "0.05-0.3 m/s, the paper's Fig. 2 uses 10-20 m/s", lo_open=True),
+    "controller.epsilon": Range(0.0, 10.0, "1", "margin of the theorems' conditions",
+                                lo_open=True),
+    "simulation.step": Range(1e-4, 3600.0, "s", "communication step; also <= stop_time and at "
+                             "most a quarter of the wave period 2 pi/omega"),
+    "simulation.stop_time": Range(0.0, 1e7, "s", "up to 116 days", lo_open=True),
+    "simulation.record_interval": Range(0.0, 1e7, "s", "rounded to a whole number of steps "
+                                        "(at least one)", lo_open=True),
+    "simulation.tolerance": Range(0.0, 1e4, "m", "spread below which the drifters have met",
+                                  lo_open=True),
+    "simulation.reference_substeps": Range(1, 1000, "1", "RK4 steps of the reference per "
+                                           "communication step"),
+    "mission.dwell_time": Range(0.0, 1e6, "s", "time met before a drifter is ready",
+                                lo_open=True),
+    "mission.noise": Range(0.0, 1.0, "1", "a fraction of each signal's scale (1: noise as "
+                           "large as the signal)"),
+    "mission.seed": Range(0, 21000, "1", "each controller's FMI Integer seed is "
+                          "seed * 100003 + drifter index, which must fit 32 bits"),
+    "mission.z1": Range(-11000.0, 0.0, "m", "inside the water column (-H, 0), not mid-depth",
+                        lo_open=True, hi_open=True),
+    "mission.z2": Range(-11000.0, 0.0, "m", "inside the water column (-H, 0), away from z1 and "
+                        "its mirror -H - z1", lo_open=True, hi_open=True),
+    "drifters": Range(2, 4096, "drifters", "a rendezvous needs two; memory and set-up bound "
+                      "the fleet"),
+    "drifters[i].x": Range(-1e6, 1e6, "m", "start within 1000 km of the origin"),
+    "drifters[i].z": Range(-11000.0, 0.0, "m", "in the water column [-H, 0]"),
+    "drifters[i].v": Range(-10.0, 10.0, "m/s", "initial horizontal velocity"),
+}
+MAX_FLOW_SPEED = 10.0  #: [m/s] the fastest flow a wave may have (alpha * max(pi/H, k))
+
+
+def _show(value, limit: int = 40) -> str:
+    """repr of a user's value, cut short: a message stays one readable line."""
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
+def check_range(key: str, value, where: str | None = None) -> None:
+    """MissionError naming ``where`` (default ``key``), the value and RANGES[key]."""
+    r = RANGES[key]
+    if value not in r:
+        unit = f" {r.unit}" if r.unit and r.unit != "1" else ""
+        raise MissionError(f"{where or key}: {_show(value)} is outside {r.text()}{unit} "
+                           f"({r.why})")
+
+
+def ranges_markdown() -> str:
+    """docs/mission_ranges.md (generated: ``python -m orchestrator.mission``)."""
+    rows = ["# Admissible mission values", "",
+            "Generated from `orchestrator/mission.py` (`RANGES`) by `python -m orchestrator.mission`;",
+            "a test keeps it current. Every value is checked before anything starts; a value",
+            "outside its range is one line (`drifters: error: KEY: VALUE is outside RANGE ...`),",
+            "exit code 2.", "",
+            "| key | range | unit | note |", "|---|---|---|---|"]
+    rows += [f"| `{k}` | {r.text()} | {r.unit} | {r.why} |" for k, r in RANGES.items()]
+    rows += ["", "The size of the work is estimated before a run starts (FMU steps, records, the",
+             "missions of a sweep; `orchestrator/limits.py`); beyond the limits below the run is",
+             "refused with the estimate in the message unless `--allow-long` is given.", ""]
+    from . import limits
+
+    rows += [f"- {line}" for line in limits.markdown_lines()]
+    return "\n".join(rows) + "\n"
+
+
 _SECTIONS = {"wave": Wave, "drifter": DrifterModel, "controller": Controller,
              "simulation": Simulation, "mission": Plan}
 _FIELDS = {"mission": "plan"}  # section name -> Mission field, where they differ
@@ -133,8 +237,11 @@ _TOP_LEVEL = set(_SECTIONS) | {"drifters", "name", "blocks"}
 
 def _number(section: str, key: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise MissionError(f"{section}.{key}: expected a number, got {value!r}")
-    value = float(value)
+        raise MissionError(f"{section}.{key}: expected a number, got {_show(value)}")
+    try:
+        value = float(value)
+    except OverflowError:
+        raise MissionError(f"{section}.{key}: {_show(value)} is too large for a number") from None
     if not math.isfinite(value):
         raise MissionError(f"{section}.{key}: must be finite, got {value!r}")
     return value
@@ -143,102 +250,107 @@ def _number(section: str, key: str, value) -> float:
 def _section(name: str, table) -> object:
     cls = _SECTIONS[name]
     if not isinstance(table, dict):
-        raise MissionError(f"{name}: expected a table [{name}], got {table!r}")
+        raise MissionError(f"{name}: expected a table [{name}], got {_show(table)}")
+    fields = cls.__dataclass_fields__  # only fields: properties such as n_steps are not keys
     defaults = cls()
     values = {}
     for key, value in table.items():
-        if not hasattr(defaults, key) or key.startswith("_"):
-            known = ", ".join(f.name for f in cls.__dataclass_fields__.values())
-            raise MissionError(f"{name}.{key}: unknown key (known: {known})")
+        if key not in fields:
+            known = ", ".join(fields)
+            raise MissionError(f"{name}.{_show(key)[1:-1]}: unknown key (known: {known})")
         default = getattr(defaults, key)
         if isinstance(default, bool):
             if not isinstance(value, bool):
-                raise MissionError(f"{name}.{key}: expected true or false, got {value!r}")
+                raise MissionError(f"{name}.{key}: expected true or false, got {_show(value)}")
             values[key] = value
         elif isinstance(default, str):
             if not isinstance(value, str):
-                raise MissionError(f"{name}.{key}: expected a string, got {value!r}")
+                raise MissionError(f"{name}.{key}: expected a string, got {_show(value)}")
             values[key] = value
         elif isinstance(default, int) and not isinstance(default, bool):
             if isinstance(value, bool) or not isinstance(value, int):
-                raise MissionError(f"{name}.{key}: expected an integer, got {value!r}")
+                raise MissionError(f"{name}.{key}: expected an integer, got {_show(value)}")
             values[key] = value
         else:
             values[key] = _number(name, key, value)
+        if f"{name}.{key}" in RANGES:
+            check_range(f"{name}.{key}", values[key])
     return cls(**values)
 
 
-def _positive(section: str, obj, *keys: str) -> None:
-    for key in keys:
-        if not getattr(obj, key) > 0:
-            raise MissionError(f"{section}.{key}: must be > 0, got {getattr(obj, key)!r}")
-
-
 def _validate(m: Mission) -> None:
-    _positive("wave", m.wave, "H", "k", "omega")
+    w = m.wave
     if m.drifter.model not in physics.MODELS:
         raise MissionError(f"drifter.model: expected one of {sorted(physics.MODELS)}, "
-                           f"got {m.drifter.model!r}")
+                           f"got {_show(m.drifter.model)}")
     if m.drifter.model == "drag" and not m.drifter.cd_over_m > 0:
         raise MissionError(f"drifter.cd_over_m: the drag model needs cd_over_m > 0, "
                            f"got {m.drifter.cd_over_m!r}")
-    if m.drifter.cd_over_m < 0:
-        raise MissionError(f"drifter.cd_over_m: must be >= 0, got {m.drifter.cd_over_m!r}")
-    _positive("controller", m.controller, "A", "C", "M", "epsilon")
+    speed = w.alpha * max(math.pi / w.H, w.k)
+    if speed > MAX_FLOW_SPEED:
+        raise MissionError(f"wave.alpha: {w.alpha!r} gives a flow of {speed:.3g} m/s "
+                           f"(alpha * max(pi/H, k) with H = {w.H:g} m, k = {w.k:g} rad/m); "
+                           f"must be <= {MAX_FLOW_SPEED:g} m/s")
     if m.controller.A * (1 + m.controller.epsilon) >= 1:
         raise MissionError(f"controller.A: must be < 1/(1 + epsilon) = "
                            f"{1 / (1 + m.controller.epsilon):.4g} so |w| < 1 (ERRATA 7), "
                            f"got {m.controller.A!r}")
     s = m.simulation
-    _positive("simulation", s, "step", "stop_time", "record_interval", "tolerance",
-              "reference_substeps")
     if s.reference_control not in REFERENCE_CONTROL:
         raise MissionError(f"simulation.reference_control: expected one of "
-                           f"{list(REFERENCE_CONTROL)}, got {s.reference_control!r}")
+                           f"{list(REFERENCE_CONTROL)}, got {_show(s.reference_control)}")
     if s.coupling not in COUPLING:
         raise MissionError(f"simulation.coupling: expected one of {list(COUPLING)}, "
-                           f"got {s.coupling!r}")
+                           f"got {_show(s.coupling)}")
     if s.step > s.stop_time:
         raise MissionError(f"simulation.step: larger than stop_time ({s.step} > {s.stop_time})")
+    period = 2 * math.pi / w.omega
+    if s.step > period / 4:
+        raise MissionError(f"simulation.step: {s.step!r} s does not resolve the wave period "
+                           f"2 pi/omega = {period:.4g} s (at most a quarter of it)")
     p = m.plan
-    if p.noise < 0:
-        raise MissionError(f"mission.noise: must be >= 0, got {p.noise!r}")
-    if not p.dwell_time > 0:
-        raise MissionError(f"mission.dwell_time: must be > 0, got {p.dwell_time!r}")
     for key in ("z1", "z2"):
         z = getattr(p, key)
-        if z is not None and not -m.wave.H < z < 0:
+        if z is not None and not -w.H < z < 0:
             raise MissionError(f"mission.{key}: estimation depth must lie inside the water column "
-                               f"(-H, 0) = ({-m.wave.H:g}, 0), got {z!r}")
-        if z is not None and abs(math.cos(math.pi * z / m.wave.H)) < 1e-9:
+                               f"(-H, 0) = ({-w.H:g}, 0), got {z!r}")
+        if z is not None and abs(math.cos(math.pi * z / w.H)) < 1e-9:
             raise MissionError(f"mission.{key}: mid-depth has no horizontal flow to time, got {z!r}")
     if p.z1 is not None and p.z2 is not None and \
-            abs(math.cos(math.pi * p.z1 / m.wave.H) ** 2 - math.cos(math.pi * p.z2 / m.wave.H) ** 2) < 1e-6:
+            abs(math.cos(math.pi * p.z1 / w.H) ** 2 - math.cos(math.pi * p.z2 / w.H) ** 2) < 1e-6:
         raise MissionError(f"mission.z2: must differ from z1 (and from its mirror image about "
                            f"mid-depth, -H - z1), got z1 = {p.z1!r}, z2 = {p.z2!r}")
     if len(m.drifters) < 2:
         raise MissionError(f"drifters: a rendezvous needs at least 2 [[drifters]], "
                            f"got {len(m.drifters)}")
     for i, d in enumerate(m.drifters):
-        if not -m.wave.H <= d.z <= 0:
+        if not -w.H <= d.z <= 0:
             raise MissionError(f"drifters[{i}].z: must lie in the water column [-H, 0] = "
-                               f"[{-m.wave.H:g}, 0], got {d.z!r}")
+                               f"[{-w.H:g}, 0], got {d.z!r}")
 
 
 def _drifters(rows) -> tuple[Start, ...]:
     if not isinstance(rows, list):
         raise MissionError("drifters: expected an array of tables [[drifters]]")
+    r = RANGES["drifters"]
+    if len(rows) > r.hi:
+        raise MissionError(f"drifters: {len(rows)} drifters is outside {r.text()} ({r.why})")
     out = []
     for i, row in enumerate(rows):
         if not isinstance(row, dict):
-            raise MissionError(f"drifters[{i}]: expected a table with x, z (and v)")
+            raise MissionError(f"drifters[{i}]: expected a table with x, z (and v), "
+                               f"got {_show(row)}")
         for key in row:
             if key not in ("x", "z", "v"):
-                raise MissionError(f"drifters[{i}].{key}: unknown key (known: x, z, v)")
+                raise MissionError(f"drifters[{i}].{_show(key)[1:-1]}: unknown key "
+                                   f"(known: x, z, v)")
         for key in ("x", "z"):
             if key not in row:
                 raise MissionError(f"drifters[{i}].{key}: missing")
-        out.append(Start(**{k: _number(f"drifters[{i}]", k, v) for k, v in row.items()}))
+        values = {k: _number(f"drifters[{i}]", k, v) for k, v in row.items()}
+        for k, v in values.items():
+            check_range(f"drifters[i].{k}", v, f"drifters[{i}].{k}")
+        out.append(Start(**values))
     return tuple(out)
 
 
@@ -248,9 +360,13 @@ def _block_fmu(where: str, name: str, base: Path) -> Path:
 
     if not name.endswith(".fmu") and name in build.ALL_BLOCKS:
         return build.ensure_built(blocks=(name,))[name]
-    fmu = (base / name).resolve()
-    if not fmu.is_file():
-        raise MissionError(f"{where}.fmu: no such file {fmu} (project blocks: "
+    try:
+        fmu = (base / name).resolve()
+        found = fmu.is_file()
+    except (OSError, RuntimeError, ValueError) as exc:  # a symlink loop, a NUL byte, ...
+        raise MissionError(f"{where}.fmu: {_show(name)}: not a usable path ({exc})") from None
+    if not found:
+        raise MissionError(f"{where}.fmu: no such file {_show(str(fmu), 200)} (project blocks: "
                            f"{', '.join(build.ALL_BLOCKS)})")
     return fmu
 
@@ -260,28 +376,35 @@ def _blocks(table, base: Path) -> tuple[tuple[str, BlockSpec], ...]:
         raise MissionError("blocks: expected tables [blocks.ocean], [blocks.vehicle], ...")
     out = []
     for role, spec in table.items():
-        where = f"blocks.{role}"
+        where = f"blocks.{_show(role)[1:-1]}"
         if role not in BLOCK_ROLES:
             raise MissionError(f"{where}: unknown role (known: {', '.join(BLOCK_ROLES)})")
         if not isinstance(spec, dict):
             raise MissionError(f"{where}: expected a table")
         for key in spec:
             if key not in ("fmu", "map", "parameters"):
-                raise MissionError(f"{where}.{key}: unknown key (known: fmu, map, parameters)")
+                raise MissionError(f"{where}.{_show(key)[1:-1]}: unknown key "
+                                   f"(known: fmu, map, parameters)")
         if not isinstance(spec.get("fmu"), str):
             raise MissionError(f"{where}.fmu: expected the path of an FMU file or a project "
                                f"block name")
-        fmu = _block_fmu(where, spec["fmu"], base)
         mapping = spec.get("map", {})
         if not isinstance(mapping, dict) or not all(isinstance(v, str) for v in mapping.values()):
             raise MissionError(f"{where}.map: expected {{ fmu_name = \"contract_name\", ... }}")
+        seen = {}
+        for fmu_name, contract in mapping.items():
+            if contract in seen:
+                raise MissionError(f"{where}.map: {_show(seen[contract])} and {_show(fmu_name)} "
+                                   f"both map to {_show(contract)}; a map must be one-to-one")
+            seen[contract] = fmu_name
         params = spec.get("parameters", {})
         if not isinstance(params, dict):
             raise MissionError(f"{where}.parameters: expected {{ name = value, ... }}")
         for name, value in params.items():
             if not isinstance(value, (bool, int, float)):
-                raise MissionError(f"{where}.parameters.{name}: expected a number or boolean, "
-                                   f"got {value!r}")
+                raise MissionError(f"{where}.parameters.{_show(name)[1:-1]}: expected a number "
+                                   f"or boolean, got {_show(value)}")
+        fmu = _block_fmu(where, spec["fmu"], base)
         out.append((role, BlockSpec(fmu, tuple(mapping.items()), tuple(params.items()))))
     return tuple(out)
 
@@ -289,16 +412,19 @@ def _blocks(table, base: Path) -> tuple[tuple[str, BlockSpec], ...]:
 def parse_override(text: str) -> tuple[str, object]:
     """'section.key=value' -> ('section.key', value); value is TOML, else a plain string."""
     if "=" not in text:
-        raise MissionError(f"--set {text}: expected section.key=value")
+        raise MissionError(f"--set {_show(text)[1:-1]}: expected section.key=value")
     path, raw = text.split("=", 1)
+    if len(raw) > 1000:
+        raise MissionError(f"--set {_show(path.strip())[1:-1]}: a value of {len(raw)} "
+                           f"characters (at most 1000)")
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, ValueError, RecursionError, KeyError):
         value = raw.strip()
     return path.strip(), value
 
 
-_DRIFTER_KEY = re.compile(r"drifters\[(\d+)\]\.(\w+)")
+_DRIFTER_KEY = re.compile(r"drifters\[(\d{1,6})\]\.(\w+)")
 
 
 def apply_override(table: dict, key: str, value, what: str | None = None) -> None:
@@ -307,7 +433,7 @@ def apply_override(table: dict, key: str, value, what: str | None = None) -> Non
     Only the shape is checked here (known section, existing drifter); the value and an unknown key
     are checked by ``from_table`` like any value of the file.  ``what`` names the source in errors.
     """
-    what = what or key
+    what = _show(what or key, 80).strip("'\"")
     match = _DRIFTER_KEY.fullmatch(key)
     if match:
         index, name = int(match.group(1)), match.group(2)
@@ -315,6 +441,9 @@ def apply_override(table: dict, key: str, value, what: str | None = None) -> Non
         if not isinstance(rows, list) or index >= len(rows):
             count = len(rows) if isinstance(rows, list) else 0
             raise MissionError(f"{what}: no drifters[{index}] (the mission has {count} drifters)")
+        if not isinstance(rows[index], dict):
+            raise MissionError(f"{what}: drifters[{index}] is not a table "
+                               f"(got {_show(rows[index])})")
         rows[index][name] = value
         return
     parts = key.split(".")
@@ -322,7 +451,7 @@ def apply_override(table: dict, key: str, value, what: str | None = None) -> Non
         raise MissionError(f"{what}: expected section.key or drifters[i].key")
     section, name = parts
     if section not in _SECTIONS:
-        raise MissionError(f"{what}: unknown section {section!r} "
+        raise MissionError(f"{what}: unknown section {_show(section)} "
                            f"(known: {', '.join(sorted(_SECTIONS))}, drifters[i])")
     sub = table.setdefault(section, {})
     if not isinstance(sub, dict):
@@ -332,12 +461,18 @@ def apply_override(table: dict, key: str, value, what: str | None = None) -> Non
 
 def from_table(table: dict, name: str = "mission", base: Path | None = None) -> Mission:
     """Validate a parsed TOML table into a Mission; relative FMU paths are taken from ``base``."""
+    if not isinstance(table, dict):
+        raise MissionError(f"expected a mission table, got {_show(table)}")
     for key in table:
         if key not in _TOP_LEVEL:
-            raise MissionError(f"{key}: unknown section (known: {', '.join(sorted(_TOP_LEVEL))})")
+            raise MissionError(f"{_show(key)[1:-1]}: unknown section "
+                               f"(known: {', '.join(sorted(_TOP_LEVEL))})")
+    title = table.get("name", name)
+    if not isinstance(title, str) or not 0 < len(title) <= 200 or not title.isprintable():
+        raise MissionError(f"name: expected a printable string of 1 to 200 characters, "
+                           f"got {_show(title)}")
     parts = {_FIELDS.get(key, key): _section(key, table[key]) for key in _SECTIONS if key in table}
-    mission = Mission(**parts, drifters=_drifters(table.get("drifters", [])),
-                      name=str(table.get("name", name)),
+    mission = Mission(**parts, drifters=_drifters(table.get("drifters", [])), name=title,
                       blocks=_blocks(table.get("blocks", {}), base or Path.cwd()))
     _validate(mission)
     return mission
@@ -382,15 +517,36 @@ def to_toml(mission: Mission) -> str:
     return "\n".join(lines) + "\n"
 
 
-def read_table(path: str | Path) -> dict:
-    """Parse a mission file; one clear error if it is missing or not TOML."""
+MAX_FILE_BYTES = 10 * 2**20  #: a mission or sweep file larger than this is not a mission
+
+
+def read_table(path: str | Path, what: str = "mission") -> dict:
+    """Parse a TOML file; one clear error if it is missing, unreadable, not UTF-8 or not TOML."""
     path = Path(path)
     try:
-        return tomllib.loads(path.read_text())
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise MissionError(f"{path}: {path.stat().st_size} bytes, too large for a {what} "
+                               f"file (at most {MAX_FILE_BYTES})")
+        raw = path.read_bytes()
     except FileNotFoundError:
-        raise MissionError(f"{path}: no such mission file") from None
+        raise MissionError(f"{path}: no such {what} file") from None
+    except IsADirectoryError:
+        raise MissionError(f"{path}: a directory, not a {what} file") from None
+    except (OSError, ValueError) as exc:  # permissions, a symlink loop, a NUL in the name
+        raise MissionError(f"{path}: cannot read the {what} file "
+                           f"({getattr(exc, 'strerror', None) or exc})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise MissionError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise MissionError(f"{path}: not valid TOML ({exc})") from None
+        raise MissionError(f"{path}: not valid TOML ({str(exc).splitlines()[0]})") from None
+    except RecursionError:
+        raise MissionError(f"{path}: not a {what}: tables or arrays nested too deeply") from None
+    except ValueError as exc:  # an integer of more digits than Python converts
+        raise MissionError(f"{path}: not valid TOML ({_show(str(exc), 80)})") from None
 
 
 def load(path: str | Path, overrides: list[str] = ()) -> Mission:
@@ -400,3 +556,9 @@ def load(path: str | Path, overrides: list[str] = ()) -> Mission:
         key, value = parse_override(text)
         apply_override(table, key, value, what=f"--set {text}")
     return from_table(table, name=Path(path).stem, base=Path(path).resolve().parent)
+
+
+if __name__ == "__main__":  # python -m orchestrator.mission: regenerate docs/mission_ranges.md
+    out = Path(__file__).resolve().parents[1] / "docs" / "mission_ranges.md"
+    out.write_text(ranges_markdown())
+    print(out)

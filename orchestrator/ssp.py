@@ -57,7 +57,7 @@ def _value_text(kind: str, value) -> str:
     return repr(float(value))
 
 
-def _component(parent, inst, md, source: str) -> None:
+def _component(parent, inst, md, source: str, block=None) -> None:
     comp = ET.SubElement(parent, _q("ssd", "Component"), name=inst.name,
                          type="application/x-fmu-sharedlibrary", source=source,
                          description=f"{inst.role} ({md.modelName})")
@@ -79,7 +79,16 @@ def _component(parent, inst, md, source: str) -> None:
     values = ET.SubElement(binding, _q("ssd", "ParameterValues"))
     pset = ET.SubElement(values, _q("ssv", "ParameterSet"), version="1.0", name=PARAMETER_SET)
     params = ET.SubElement(pset, _q("ssv", "Parameters"))
+    to_fmu = {contract: fmu for fmu, contract in (block.map if block else {}).items()}
+    values_by_fmu_name = {}
     for name, value in inst.parameters.items():
+        fmu_name = to_fmu.get(name, name)
+        if block is not None and fmu_name not in variables:
+            continue  # an optional contract parameter a swapped-in block lacks (as the master)
+        values_by_fmu_name[fmu_name] = value
+    if block is not None:
+        values_by_fmu_name.update(block.parameters)  # the block's own start values, FMU names
+    for name, value in values_by_fmu_name.items():
         var = variables[name]  # a KeyError here is a system/FMU mismatch: fail loudly
         param = ET.SubElement(params, _q("ssv", "Parameter"), name=name)
         typed = ET.SubElement(param, _q("ssv", var.type), value=_value_text(var.type, value))
@@ -109,10 +118,22 @@ def _units(parent, interfaces) -> None:
         ET.SubElement(u, _q("ssc", "BaseUnit"), base)
 
 
-def ssd_tree(mission: Mission, fmus: dict[str, Path]) -> ET.ElementTree:
-    """The SystemStructure.ssd of the mission, for FMUs at resources/<role>.fmu."""
+def ssd_tree(mission: Mission, fmus: dict[str, Path], blocks: dict | None = None) -> ET.ElementTree:
+    """The SystemStructure.ssd of the mission, for FMUs at resources/<role>.fmu.
+
+    ``blocks`` (role -> master.Block) are swapped-in FMUs: their ``map`` renames the contract's
+    variables to theirs, their ``parameters`` are set too, and connections to optional variables
+    they lack are left out, as the master does."""
     system = system_mod.build(mission)
     interfaces = _fmu_interfaces(fmus)
+    blocks = blocks or {}
+    role_of = {inst.name: inst.role for inst in system.instances}
+
+    def end(instance: str, var: str):
+        block = blocks.get(role_of[instance])
+        name = {c: f for f, c in block.map.items()}.get(var, var) if block else var
+        present = {v.name for v in interfaces[role_of[instance]].modelVariables}
+        return name if name in present else None
     sim = mission.simulation
     stop = sim.n_steps * sim.step
     root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0", name=mission.name,
@@ -124,11 +145,15 @@ def ssd_tree(mission: Mission, fmus: dict[str, Path]) -> ET.ElementTree:
                                     "initial-x line (orchestrator/system.py)")
     elements = ET.SubElement(top, _q("ssd", "Elements"))
     for inst in system.instances:
-        _component(elements, inst, interfaces[inst.role], f"resources/{inst.role}.fmu")
+        _component(elements, inst, interfaces[inst.role], f"resources/{inst.role}.fmu",
+                   blocks.get(inst.role))
     connections = ET.SubElement(top, _q("ssd", "Connections"))
     for c in system.connections:
+        src, dst = end(*c.src), end(*c.dst)
+        if src is None or dst is None:
+            continue
         ET.SubElement(connections, _q("ssd", "Connection"), startElement=c.src[0],
-                      startConnector=c.src[1], endElement=c.dst[0], endConnector=c.dst[1])
+                      startConnector=src, endElement=c.dst[0], endConnector=dst)
     _units(root, interfaces)
     experiment = ET.SubElement(root, _q("ssd", "DefaultExperiment"), startTime="0.0",
                                stopTime=repr(float(stop)))
@@ -143,15 +168,30 @@ def ssd_tree(mission: Mission, fmus: dict[str, Path]) -> ET.ElementTree:
     return tree
 
 
-def export(mission: Mission, directory: str | Path, fmus: dict[str, Path] | None = None) -> Path:
+def check_name(mission: Mission) -> None:
+    if not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,100}", mission.name):
+        raise MissionError(f"name: {mission.name[:60]!r} cannot name the archive (letters, "
+                           f"digits, '_', '.', '-' only, at most 101)")
+
+
+def export(mission: Mission, directory: str | Path, fmus: dict[str, Path] | None = None,
+           blocks: dict | None = None) -> Path:
     """Write the FMUs and ``<mission.name>.ssp`` into ``directory``; returns the archive's path.
 
-    ``fmus`` (role -> path) defaults to ours in build/fmus, built if missing or stale.
+    ``fmus`` (role -> path) defaults to ours in build/fmus, built if missing or stale; ``blocks``
+    (role -> master.Block, e.g. ``cosim.blocks_for(mission)``) puts the mission's swapped-in
+    FMUs in their roles (default: those of the mission's ``[blocks.*]``).
     """
-    if not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]*", mission.name):
-        raise MissionError(f"name: {mission.name!r} cannot name the archive (letters, digits, "
-                           f"'_', '.', '-' only)")
-    fmus = fmus or fmu_build.ensure_built()
+    check_name(mission)
+    fmus = dict(fmus or fmu_build.ensure_built())
+    if blocks is None and mission.blocks:
+        from .cosim import blocks_for
+
+        blocks = blocks_for(mission, fmus)
+    blocks = {role: b for role, b in (blocks or {}).items() if not getattr(b, "built_here", False)
+              or Path(b.path).resolve() != Path(fmus[role]).resolve()}
+    for role, block in blocks.items():
+        fmus[role] = block.path
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     copies = {}
@@ -159,7 +199,7 @@ def export(mission: Mission, directory: str | Path, fmus: dict[str, Path] | None
         copies[role] = directory / f"{role}.fmu"
         if Path(fmus[role]).resolve() != copies[role].resolve():
             shutil.copyfile(fmus[role], copies[role])
-    tree = ssd_tree(mission, copies)
+    tree = ssd_tree(mission, copies, blocks)
     archive = directory / f"{mission.name}.ssp"
     tmp = archive.with_suffix(".ssp.tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:

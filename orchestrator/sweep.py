@@ -109,6 +109,9 @@ def _distribution(where: str, spec) -> tuple[str, float, float]:
     if not isinstance(args, list) or len(args) != 2:
         raise SweepError(f"{where}: {kind} needs two numbers, got {args!r}")
     a, b = (_number(f"{where}.{kind}", v) for v in args)
+    if not math.isfinite(b - a) or max(abs(a), abs(b)) > 1e15:
+        raise SweepError(f"{where}: {kind} bounds [{a:g}, {b:g}] too far apart to draw from "
+                         f"(at most 1e15 in magnitude)")
     if kind == "uniform" and not a < b:
         raise SweepError(f"{where}: uniform needs lo < hi, got [{a:g}, {b:g}]")
     if kind == "normal" and not b > 0:
@@ -120,7 +123,10 @@ def _base(path: Path, table: dict) -> tuple[dict, str]:
     """The base mission's table and name."""
     base = table.get("base")
     if isinstance(base, str):
-        base_table = mission_mod.read_table(path.parent / base)
+        try:
+            base_table = mission_mod.read_table(path.parent / base)
+        except MissionError as exc:
+            raise SweepError(f"{path}: base: {exc}") from None
         return base_table, str(base_table.get("name", Path(base).stem))
     if isinstance(base, dict):
         return base, str(base.get("name", path.stem))
@@ -135,19 +141,19 @@ def mission_key(table: dict) -> str:
     return hashlib.sha256(json.dumps(params, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def load(path: str | Path) -> Sweep:
-    """Read a sweep file and build and validate every mission of it."""
+def load(path: str | Path, allow_long: bool = False) -> Sweep:
+    """Read a sweep file and build and validate every mission of it (its size first)."""
     import numpy as np
+
+    from . import limits
 
     path = Path(path)
     try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise SweepError(f"{path}: no such sweep file") from None
-    try:
-        table = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SweepError(f"{path}: not valid TOML ({exc})") from None
+        table = mission_mod.read_table(path, "sweep")
+    except SweepError:
+        raise
+    except MissionError as exc:
+        raise SweepError(str(exc)) from None
     for key in table:
         if key not in ("base", "grid", "random"):
             raise SweepError(f"{path}: {key}: unknown (known: base, grid, random)")
@@ -175,10 +181,11 @@ def load(path: str | Path) -> Sweep:
     draws_spec = {key: _distribution(f"{path}: random.{key}", spec) for key, spec in _flatten(
         random, leaf=lambda v: not isinstance(v, dict) or set(v) & set(DISTRIBUTIONS)).items()}
     if draws_spec or count is not None:
-        if isinstance(count, bool) or not isinstance(count, int) or count <= 0:
+        if isinstance(count, bool) or not isinstance(count, int) or count <= 0 or count > 2**62:
             raise SweepError(f"{path}: random.count: expected a positive integer, got {count!r}")
-        if isinstance(seed, bool) or not isinstance(seed, int):
-            raise SweepError(f"{path}: random.seed: expected an integer, got {seed!r}")
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+            raise SweepError(f"{path}: random.seed: expected an integer in [0, 2^63), "
+                             f"got {mission_mod._show(seed)}")
         if not draws_spec:
             raise SweepError(f"{path}: random: no key to draw (e.g. \"wave.phi\" = "
                              f"{{uniform = [0, 6.28]}})")
@@ -188,6 +195,11 @@ def load(path: str | Path) -> Sweep:
     if not grid and not draws_spec:
         raise SweepError(f"{path}: nothing to sweep (give a [grid] and/or a [random] table)")
 
+    size = math.prod(len(v) for v in grid.values()) * (count or 1)
+    try:
+        limits.check_sweep_size(size, f"{path}", allow_long)
+    except MissionError as exc:
+        raise SweepError(str(exc)) from None
     rng = np.random.default_rng(seed)
     draws = [{key: float(getattr(rng, kind)(a, b)) for key, (kind, a, b) in draws_spec.items()}
              for _ in range(count or 1)] if draws_spec else [{}]
@@ -208,6 +220,11 @@ def load(path: str | Path) -> Sweep:
                 raise SweepError(f"{path}: mission {ident} ({shown}): {exc}") from None
             points.append(Point(ident, key, params, t))
     return Sweep(path, keys, points)
+
+
+def missions(sweep: Sweep) -> list:
+    """Every mission of the sweep (validated again: cheap, and what the workers will build)."""
+    return [mission_mod.from_table(copy.deepcopy(p.table)) for p in sweep.points]
 
 
 # -- one mission, on a worker --------------------------------------------------------------------
@@ -249,15 +266,25 @@ class SweepTable:
     def __init__(self, path: Path, columns: list[str]):
         self.path, self.columns = Path(path), columns
         self.rows: dict[str, dict] = {}  # key -> latest row (as strings)
+        self._file = None
         if self.path.exists() and self.path.stat().st_size:
-            with open(self.path, newline="") as f:
-                reader = csv.DictReader(f)
-                if reader.fieldnames != columns:
-                    raise SweepError(f"{self.path}: written by a sweep with other columns; "
-                                     f"use another --out")
-                for row in reader:
-                    self.rows[row["key"]] = row
-        else:
+            try:
+                with open(self.path, newline="", encoding="utf-8") as f:
+                    reader = csv.DictReader(f)
+                    if reader.fieldnames != columns:
+                        raise SweepError(f"{self.path}: written by a sweep with other columns; "
+                                         f"use another --out")
+                    for row in reader:
+                        if None in row or None in row.values():  # a row cut short or too long
+                            continue
+                        self.rows[row["key"]] = row
+            except (UnicodeDecodeError, csv.Error) as exc:
+                raise SweepError(f"{self.path}: not a sweep table ({type(exc).__name__}); "
+                                 f"use another --out") from None
+
+    def open(self) -> None:
+        """Ready to append rows (the file is created, with its header, only now)."""
+        if not (self.path.exists() and self.path.stat().st_size):
             self._write_all([])
         self._file = open(self.path, "a", newline="")
         self._writer = csv.writer(self._file)
@@ -284,7 +311,9 @@ class SweepTable:
 
     def compact(self, points: list[Point]) -> list[dict]:
         """One row per key, in sweep order (rows of keys from other sweeps kept at the end)."""
-        self._file.close()
+        self.close()
+        if self._file is None and not self.path.exists():
+            return []
         ours = {p.key for p in points}
         rows = [{**self.rows[p.key], "id": p.id} for p in points if p.key in self.rows]
         rows += [row for key, row in self.rows.items() if key not in ours]
@@ -292,7 +321,7 @@ class SweepTable:
         return rows
 
     def close(self) -> None:
-        if not self._file.closed:
+        if self._file is not None and not self._file.closed:
             self._file.close()
 
 
@@ -389,10 +418,14 @@ def run(sweep: Sweep, out: Path, client, fmus: dict[str, Path], retry_failed: bo
     out.mkdir(parents=True, exist_ok=True)
     table = SweepTable(out / "sweep.csv", sweep.columns)
     pending = [p for p in sweep.points if not table.done(p.key, retry_failed)]
-    if pending and callable(client) and not hasattr(client, "submit"):
-        client = client()  # connect only when there is something to run
-    fmu_paths = {k: str(Path(v).resolve()) for k, v in fmus.items()}
     started = time.perf_counter()
+    if not pending:  # nothing left to do: no scheduler, no new file
+        rows = table.compact(sweep.points) if table.rows else []
+        return Outcome(rows, 0, len(sweep.points), 0, time.perf_counter() - started)
+    if callable(client) and not hasattr(client, "submit"):
+        client = client()  # connect only when there is something to run
+    table.open()  # after connecting: an unreachable scheduler leaves no file behind
+    fmu_paths = {k: str(Path(v).resolve()) for k, v in fmus.items()}
     lost = 0
     bar = _bar(len(pending), progress)
     try:

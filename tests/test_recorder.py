@@ -106,13 +106,17 @@ def test_ctrl_c_on_the_command_line_writes_the_records_then_one_line(fmus, tmp_p
     assert len(lines) == 1 and "interrupted" in lines[0] and "records kept" in lines[0], err
     table = read_csv(csv)
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["interrupted"] is True and summary["records"] == len(table["t"]) >= 1024
+    assert summary["interrupted"] is True and summary["records"] == len(table["t"]) >= 10
+    assert summary["signal"] == "SIGINT" and summary["completed"] is False
     np.testing.assert_allclose(np.diff(table["t"]), 0.1, atol=1e-9)
     assert table["t"][-1] == pytest.approx(summary["t_end_s"])
 
 
 def test_a_fault_closes_the_file_with_the_records_before_it(fmus, tmp_path):
-    m = mission.load(FIG2, SHORT + ["wave.alpha=1e308"])  # valid, but the flow overflows
+    from dataclasses import replace
+
+    m = mission.load(FIG2, SHORT)  # a library user's unchecked Mission: the flow overflows
+    m = replace(m, wave=replace(m.wave, alpha=1e308))
     rec = Recorder(m, "co-simulation", [sink("netcdf", tmp_path, m)])
     run = cosim.simulate(m, fmus, recorder=rec)
     assert run.error and not run.interrupted and run.rows == 0

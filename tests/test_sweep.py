@@ -23,11 +23,10 @@ count = 2
 seed = 7
 "wave.phi" = {{uniform = [0.0, 6.283]}}
 """
-FAILING = f"""
-base = "{FIG2.as_posix()}"
+FAILING = """
+base = "faulty_ocean.toml"     # fig2 on an ocean block whose fx turns NaN at t = 1 s
 [grid]
-"simulation.stop_time" = [30.0]
-"wave.alpha" = [10.0, 1e308]   # valid, but the second one's flow overflows at t = 0
+"simulation.stop_time" = [0.5, 30.0]   # the first ends before the fault, the second does not
 """
 
 
@@ -92,7 +91,9 @@ def test_results_do_not_depend_on_the_worker_count(swept, fmus):
     assert (root / "one" / "sweep.png").stat().st_size > 0
 
 
-def test_a_mission_that_fails_is_a_row_and_the_rest_go_on(tmp_path, client, fmus):
+def test_a_mission_that_fails_is_a_row_and_the_rest_go_on(tmp_path, client, fmus, foreign_fmus):
+    (tmp_path / "faulty_ocean.toml").write_text(
+        FIG2.read_text() + f'\n[blocks.ocean]\nfmu = "{foreign_fmus["fault_nan"]}"\n')
     (tmp_path / "failing.toml").write_text(FAILING)
     plan = sweep.load(tmp_path / "failing.toml")
     outcome = sweep.run(plan, tmp_path / "out", client, fmus, progress=False)

@@ -10,6 +10,7 @@ height above the surface (CF ``height``, positive up).  The mission that ran is 
 from __future__ import annotations
 
 import datetime as dt
+import errno
 from pathlib import Path
 
 import numpy as np
@@ -56,10 +57,18 @@ class NetCDFSink:
 
     def __init__(self, path: Path, mission: Mission, source: str, command: str = "",
                  chunk_rows: int = 1024):
-        netCDF4 = _netcdf4()
+        _netcdf4()  # one line now if the package is missing
         self.path = Path(path)
-        n = len(mission.drifters)
         self.rows = 0
+        self._ds = None
+        self._args = (mission, source, command, chunk_rows)
+
+    def _open(self) -> None:
+        """Create the file: at the first records (a run refused at set-up leaves an earlier
+        run's file alone)."""
+        netCDF4 = _netcdf4()
+        mission, source, command, chunk_rows = self._args
+        n = len(mission.drifters)
         ds = self._ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
         now = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
         ds.setncatts({
@@ -94,15 +103,35 @@ class NetCDFSink:
         ds.sync()
 
     def write(self, block: np.ndarray) -> None:
+        from .writers import DiskFull, room_for
+
+        if self._ds is None:
+            self._open()
+        # a chunk the disk cannot take is not begun: the file stays readable up to the last one
+        room_for(self.path, 2 * block.nbytes + (64 << 10), self.path)
         a, b = self.rows, self.rows + len(block)
-        self._time[a:b] = block[:, 0]
-        for j, var in enumerate(self._vars):
-            var[:, a:b] = block[:, 1 + j::len(SIGNALS)].T
+        try:
+            self._time[a:b] = block[:, 0]
+            for j, var in enumerate(self._vars):
+                var[:, a:b] = block[:, 1 + j::len(SIGNALS)].T
+            self._ds.sync()
+        except RuntimeError as exc:  # HDF5's error, e.g. the disk filled up under us
+            raise DiskFull(errno.EIO, f"cannot write ({exc})", str(self.path)) from None
         self.rows = b
-        self._ds.sync()
+
+    def discard(self) -> None:
+        """The run never started: remove the file only if this sink made it."""
+        if self._ds is not None:
+            self._ds.close()
+            self._ds = None
+            self.path.unlink(missing_ok=True)
 
     def close(self, status: dict | None = None) -> None:
         status = status or {}
+        if self._ds is None:
+            if status.get("error") == "not started":
+                return
+            self._open()
         if status.get("error"):
             self._ds.setncattr("comment", f"run stopped early after {self.rows} records: "
                                           f"{status['error']}")

@@ -6,9 +6,13 @@ keeps two floats per record (time, spread), so ``t_rendezvous_s`` is exact howev
 The records themselves stay in memory all (``keep="all"``: library use and tests), decimated to a
 byte budget (``keep=<bytes>``: every 2^k-th record and the last, for a streamed run's plots), or
 not at all (``keep=None``: sweeps).  ``close`` writes the last partial chunk, so a run stopped by
-a fault or by Ctrl-C leaves every record it made on disk.
+a fault or by Ctrl-C leaves every record it made on disk.  A chunk also goes out once
+``FLUSH_S`` of wall time has passed since the last one, so a run killed outright (SIGKILL)
+loses at most that much of its records.
 """
 from __future__ import annotations
+
+import time
 
 import numpy as np
 
@@ -17,13 +21,15 @@ from ..results import ESTIMATES, SIGNALS, PhaseTracker, Results
 
 CHUNK_ROWS = 1024
 PLOT_BUDGET_BYTES = 32 * 2**20  #: in-memory copy for a streamed run's plots
+FLUSH_S = 0.2  #: at most this much wall time between two flushes (the promise is 0.25 s)
 
 
 class Recorder:
     """``on_record(t, {signal: values})`` that streams to ``sinks`` (``write(block)``, ``close``)."""
 
     def __init__(self, mission: Mission, source: str, sinks=(), keep="all",
-                 chunk_rows: int = CHUNK_ROWS, should_stop=None):
+                 chunk_rows: int = CHUNK_ROWS, should_stop=None, on_start=None,
+                 on_flush=None, flush_s: float = FLUSH_S):
         self.mission, self.source, self.sinks = mission, source, list(sinks)
         n = len(mission.drifters)
         self.width = 1 + len(SIGNALS) * n
@@ -44,6 +50,12 @@ class Recorder:
         self.track = PhaseTracker(n)
         self.should_stop = should_stop  #: () -> bool, checked after each record (deferred Ctrl-C)
         self.closed = False
+        #: () called once, before the first records reach the sinks (the run has started)
+        self.on_start = on_start
+        #: (recorder) called after each flush (e.g. to update summary.json as the run goes)
+        self.on_flush = on_flush
+        self.flush_s = flush_s
+        self._flushed_at = time.monotonic()
 
     @property
     def rows(self) -> int:
@@ -66,7 +78,8 @@ class Recorder:
                 self._last_estimates[signal] = np.array(values[signal], dtype=float)
         self.track(t, values["x"], values["z"], np.asarray(values["phase"]))
         self._fill += 1
-        if self._fill == len(self._chunk):
+        if self._fill == len(self._chunk) or \
+                time.monotonic() - self._flushed_at >= self.flush_s:
             self.flush()
         if self.should_stop is not None and self.should_stop():
             raise KeyboardInterrupt
@@ -74,8 +87,12 @@ class Recorder:
     def flush(self) -> None:
         """Hand the filled part of the chunk to the sinks and keep what the summary needs."""
         m = self._fill
+        self._flushed_at = time.monotonic()
         if not m:
             return
+        if self.on_start is not None:
+            start, self.on_start = self.on_start, None
+            start()
         block = self._chunk[:m]
         self._fill = 0  # even if a sink fails: never write the same rows twice
         x = block[:, self._columns[0]]
@@ -86,6 +103,8 @@ class Recorder:
         self.flushed += m
         for sink in self.sinks:
             sink.write(block)
+        if self.on_flush is not None:
+            self.on_flush(self)
 
     def _keep(self, block: np.ndarray) -> None:
         if self._max_kept is None:
@@ -117,11 +136,13 @@ class Recorder:
 
     def discard(self) -> None:
         """The run never started (an FMU refused before t = 0): close and remove the files."""
-        self.close("not started")
+        self.closed = True
         for sink in self.sinks:
-            path = getattr(sink, "path", None)
-            if path is not None:
-                path.unlink(missing_ok=True)
+            if hasattr(sink, "discard"):
+                sink.discard()  # removes the file only if this run made it
+            else:
+                sink.close({"records": 0, "t_end": None, "error": "not started",
+                            "interrupted": False})
 
     def results(self, wall_s: float = 0.0, fmu_steps: int = 0, error: str | None = None,
                 interrupted: bool = False) -> Results:

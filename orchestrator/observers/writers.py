@@ -1,8 +1,9 @@
 """Files a run leaves behind: trajectories.csv (streamed as the run goes) and summary.json."""
 from __future__ import annotations
 
+import errno
 import io
-import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -17,25 +18,88 @@ def csv_header(n_drifters: int) -> list[str]:
 CSV_FORMAT = "%.10g"
 
 
+class DiskFull(OSError):
+    """A record file that cannot grow: the message names it; what was written before stays whole."""
+
+
+#: a chunk is written only if the file system keeps this much free after it (the final close,
+#: summary.json and the plots need a little room)
+RESERVE_BYTES = 1 << 20
+
+
+def room_for(where, nbytes: int, path: Path) -> None:
+    """DiskFull before writing ``nbytes`` to ``where`` (a file descriptor or path) if its file
+    system has no room for them: the file stays as it was (whole rows or chunks), not cut."""
+    try:
+        st = os.statvfs(where)
+    except OSError:
+        return
+    free = st.f_bavail * st.f_frsize
+    if free < nbytes + RESERVE_BYTES:
+        raise DiskFull(errno.ENOSPC, f"no space left on device ({free} bytes free, "
+                                     f"{nbytes} needed)", str(path))
+
+
+def disk_message(exc: OSError) -> str:
+    return f"{exc.filename}: {exc.strerror or exc}"
+
+
 class CSVSink:
-    """trajectories.csv appended chunk by chunk (a Recorder sink): the header at once, then each
-    chunk formatted whole and handed to the OS in one write, so even a killed process (SIGKILL)
-    leaves the chunks before the last one readable."""
+    """trajectories.csv appended chunk by chunk (a Recorder sink).  The file is created at the
+    first write (a run refused at set-up leaves an earlier run's file alone); each chunk is
+    formatted whole and handed to the OS in one write, so a killed process (SIGKILL) leaves whole
+    rows only; a chunk that does not fit on the disk is not written (DiskFull), and a write cut
+    short anyway is cut back to the last whole row."""
 
     def __init__(self, path: Path, n_drifters: int):
         self.path = Path(path)
-        self._file = open(self.path, "w")
-        self._file.write(",".join(csv_header(n_drifters)) + "\n")
-        self._file.flush()
+        self._header = ",".join(csv_header(n_drifters)) + "\n"
+        self._fd = None
+        self._size = 0
+
+    def _open(self) -> None:
+        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self._size = 0
+        self._append(self._header.encode())
+
+    def _append(self, data: bytes) -> None:
+        room_for(self._fd, len(data), self.path)
+        try:
+            view = memoryview(data)
+            while view:
+                n = os.write(self._fd, view)
+                view = view[n:]
+        except OSError as exc:
+            try:
+                os.ftruncate(self._fd, self._size)  # back to the last whole row
+            except OSError:
+                pass
+            raise DiskFull(exc.errno, exc.strerror, str(self.path)) from None
+        self._size += len(data)
 
     def write(self, block: np.ndarray) -> None:
+        if self._fd is None:
+            self._open()
         text = io.StringIO()
         np.savetxt(text, block, delimiter=",", fmt=CSV_FORMAT)
-        self._file.write(text.getvalue())
-        self._file.flush()
+        self._append(text.getvalue().encode())
 
     def close(self, status: dict | None = None) -> None:
-        self._file.close()
+        if self._fd is None and (status or {}).get("error") != "not started":
+            try:
+                self._open()  # a run that started and made no record still leaves its header
+            except OSError:
+                return
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+    def discard(self) -> None:
+        """The run never started: remove the file only if this sink made it."""
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+            self.path.unlink(missing_ok=True)
 
 
 def write_csv(results: Results, path: Path) -> Path:
@@ -64,6 +128,8 @@ def read_csv(path: Path) -> dict[str, np.ndarray]:
     return {name: data[:, i] for i, name in enumerate(names)}
 
 
-def write_summary(summary: dict, path: Path) -> Path:
-    path.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
-    return path
+def write_summary(summary: dict, path: Path, sync: bool = True) -> Path:
+    """summary.json, written then renamed (never half a file); inf and NaN become null."""
+    from ..outdir import write_json
+
+    return write_json(Path(path), summary, sync)
