@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup fmus run test bench readmes clean
+.PHONY: setup fmus run test fuzz bench readmes clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -23,12 +23,18 @@ run: fmus
 test: fmus
 	$(BIN)/python -m pytest -q
 
+# thousands of generated hostile inputs (tests/test_fuzz.py; CI runs a small fixed set)
+DRIFTERS_FUZZ ?= 1000
+fuzz: fmus
+	DRIFTERS_FUZZ=$(DRIFTERS_FUZZ) $(BIN)/python -m pytest -q -x tests/test_fuzz.py
+
 bench: fmus
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/sweep_speedup.py
 
-readmes: setup  # fmus/<block>/README.md from the built FMUs (a test checks they are current)
+readmes: setup  # fmus/<block>/README.md, docs/mission_ranges.md (tests check they are current)
 	$(BIN)/python -m orchestrator.fmu_readme
+	$(BIN)/python -m orchestrator.mission
 
 clean:
 	rm -rf build results $(VENV)

@@ -163,9 +163,8 @@ class _Run:
             pass  # the records matter more; a full disk is reported by the sink
 
     def close(self, failed: BaseException | None) -> None:
-        """Unlock; a run refused before it started leaves no folder it made."""
-        if failed is not None and not self.started and \
-                _classify(failed)[0] == EXIT_BAD_INPUT:
+        """Unlock; a run refused (or interrupted) before it started leaves no folder it made."""
+        if failed is not None and not self.started:
             self.dir.abandon()
         self.dir.release()
 
