@@ -21,12 +21,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import depth_keeping  # noqa: E402
 from depth_keeping import C_DRAG, DT, GAIN, H, M  # noqa: E402
-from orchestrator import estimation as est  # noqa: E402
-from orchestrator import physics  # noqa: E402
+from fmus.model import control, vehicle
+from fmus.model import wave as ocean
+from fmus.model.estimation import estimator, lemma42
 TWO_PI = 2.0 * math.pi
 FIG2 = dict(alpha=10.0, k=TWO_PI / 50, omega=TWO_PI / 50, phi=0.7)
 FIG3 = dict(alpha=10.0, k=TWO_PI / 100, omega=TWO_PI / 1000, phi=-2.0)
-NAMES = {physics.LAGRANGIAN: "lagrangian", physics.DRAG: "drag"}
+NAMES = {vehicle.LAGRANGIAN: "lagrangian", vehicle.DRAG: "drag"}
 
 
 def run(waves, model, x0, z0, noise=0.0, seed=0, t_max=40000.0):
@@ -37,32 +38,32 @@ def run(waves, model, x0, z0, noise=0.0, seed=0, t_max=40000.0):
 def grade(e, wave, x_done):
     """Relative errors of alpha, k, omega; |phi error| at the origin and |theta error| at the
     drifter's position and time of convergence (the phase error the rendezvous law starts with)."""
-    if e.status != est.CONVERGED:
+    if e.status != estimator.CONVERGED:
         return None
     g = e.estimate
     theta = lambda p: p["k"] * x_done - p["omega"] * e.t_done + p["phi"]
     return [abs(g["alpha"] / wave["alpha"] - 1), abs(g["k"] / wave["k"] - 1),
-            abs(g["omega"] / wave["omega"] - 1), abs(est.wrap_angle(g["phi"] - wave["phi"])),
-            abs(est.wrap_angle(theta(g) - theta(wave))), e.t_done]
+            abs(g["omega"] / wave["omega"] - 1), abs(lemma42.wrap_angle(g["phi"] - wave["phi"])),
+            abs(lemma42.wrap_angle(theta(g) - theta(wave))), e.t_done]
 
 
 def cost_per_call(wave, model):
     """(median observe call while recording [s], slowest call = the final fit [s], samples)."""
-    c = C_DRAG if model == physics.DRAG else 0.0
-    e = est.WaveEstimator(H, model, c)
+    c = C_DRAG if model == vehicle.DRAG else 0.0
+    e = estimator.WaveEstimator(H, model, c)
     x, z, v, calls = 0.0, -20.0, 0.0, []
     for i in range(400000):
         t = i * DT
-        fx, fz = physics.flow(x, z, t, H, **wave)
-        vel = physics.drifter_velocity(model, v, fx)
-        a = physics.drag_acceleration(v, fx, c) if model == physics.DRAG else 0.0
+        fx, fz = ocean.flow(x, z, t, H, **wave)
+        vel = vehicle.drifter_velocity(model, v, fx)
+        a = vehicle.drag_acceleration(v, fx, c) if model == vehicle.DRAG else 0.0
         t0 = time.perf_counter()
         e.observe(t, x, z, vel, a, fz)
         calls.append(time.perf_counter() - t0)
         if e.done:
             break
-        u = est.depth_keeping_command(z, e.target_depth(), fz, GAIN, M)
-        x, z, v = physics.drifter_step(model, x, z, v, fx, fz, u, DT, H, c)
+        u = control.depth_keeping_command(z, e.target_depth(), fz, GAIN, M)
+        x, z, v = vehicle.drifter_step(model, x, z, v, fx, fz, u, DT, H, c)
     return float(np.median(calls)), max(calls), sum(p["data"][0].size for p in e.phases[-2:])
 
 
@@ -91,7 +92,7 @@ def main():
           "origin, |theta error| [rad] at convergence; t_done = simulated seconds to converge")
 
     rows = []
-    for model in (physics.LAGRANGIAN, physics.DRAG):
+    for model in (vehicle.LAGRANGIAN, vehicle.DRAG):
         ests, xd, _ = run([FIG2, FIG3], model, [0.0, 1.0], [-10.0, -20.0])
         rows += [(f"fig2 {NAMES[model]}", [grade(ests[0], FIG2, xd[0])]),
                  (f"fig3 {NAMES[model]}", [grade(ests[1], FIG3, xd[1])])]
@@ -105,13 +106,13 @@ def main():
                                                           zip(ests, waves, xd)]))
     table("noise free", rows)
     for name, wave in (("fig2", FIG2), ("fig3", FIG3)):
-        med, fit, n = cost_per_call(wave, physics.DRAG)
+        med, fit, n = cost_per_call(wave, vehicle.DRAG)
         print(f"  cost ({name}, drag): observe {1e6 * med:.2f} us per sample (median), "
               f"final call with the fit {1e3 * fit:.0f} ms for {n} samples")
 
     for level in (0.01, 0.05, 0.1, 0.2):
         rows = []
-        for model in (physics.LAGRANGIAN, physics.DRAG):
+        for model in (vehicle.LAGRANGIAN, vehicle.DRAG):
             g2, g3 = [], []
             for s in seeds:
                 ests, xd, _ = run([FIG2, FIG3], model, [0.0, 1.0], [-10.0, -20.0], level, 100 + s)

@@ -1,12 +1,15 @@
-"""Build the three FMUs with pythonfmu: each script plus the shared physics, bundled.
+"""Build the block FMUs with pythonfmu: each slave plus the FMU-side package ``fmus``, bundled.
 
-Each FMU gets a private package ``<script>_core`` holding copies of the shared modules
-(``physics.py``, ``fmu_base.py``, ...) and of the block's slave script (as ``slave.py``), so it runs
-where this repository is not installed, and two FMUs in one process never share a module.  The
-script pythonfmu loads (``<script>.py``, a module name unique to the block) is a one-line stub that
-imports the slave class from there: pythonfmu 0.7 compiles and re-executes that file at *every*
-instantiation (to find the Fmi2Slave subclass), which for the full controller script cost ~0.5 ms
-per instance; the stub costs a few microseconds and the class and its behaviour are unchanged.
+Everything that runs inside an FMU lives in ``fmus/`` (the pure model, the slave base, one slave
+per block); nothing there imports the master.  Each FMU gets a private copy of that package named
+``drifters_<block>_core`` (the model, the slave base and this block's slave folder), so it runs
+where this repository is not installed, and two FMUs in one process never share a module; the
+slaves import the model relatively (``from ..model import wave``), which resolves the same way in
+the source tree and inside the FMU.  The script pythonfmu loads (``<script>.py``, a module name
+unique to the block) is a one-line stub that imports the slave class from there: pythonfmu 0.7
+compiles and re-executes that file at *every* instantiation (to find the Fmi2Slave subclass),
+which for the full controller script cost ~0.5 ms per instance; the stub costs a few microseconds
+and the class and its behaviour are unchanged.
 
 Each FMU that passes fmpy's full validation gets a record of that next to it
 (``orchestrator/validated.py``), so the check before a run need not repeat that validation.
@@ -22,8 +25,8 @@ from . import validated
 
 ROOT = Path(__file__).resolve().parents[1]
 FMU_SOURCES = ROOT / "fmus"
-SHARED = [Path(__file__).with_name(name)
-          for name in ("physics.py", "fmu_base.py", "estimation.py", "autonomy.py")]
+MODEL = FMU_SOURCES / "model"  # the pure model package, bundled into every FMU
+SLAVE_BASE = FMU_SOURCES / "slave_base.py"
 BLOCKS = {"wave_field": "drifters_wave_field.py", "drifter": "drifters_drifter.py",
           "controller": "drifters_controller.py"}  # the three roles' default blocks
 EXTRA_BLOCKS = {"two_layer_wave": "drifters_two_layer_wave.py",  # other blocks meeting the contract
@@ -45,10 +48,10 @@ def fmu_path(block: str, directory: Path = DEFAULT_DIR) -> Path:
 # C (Py_IncRef), not as a Python reference: a reference cycle through the globals is undone by the
 # garbage collector when a non-Python host finalises the interpreter, which then frees the dict
 # twice (seen as "free(): corrupted unsorted chunks" in tests/test_non_python_host.py).
-STUB = '''"""pythonfmu entry point of the {block} FMU; the slave is {core}/slave.py (fmus/{block}/{script})."""
+STUB = '''"""pythonfmu entry point of the {block} FMU; the slave is {core}/{block}/{script} (fmus/{block}/{script})."""
 import ctypes as _ctypes
 
-from {core}.slave import {cls}
+from {core}.{block}.{module} import {cls}
 
 _ctypes.pythonapi.Py_IncRef(_ctypes.py_object(globals()))  # see orchestrator/build.py
 '''
@@ -68,6 +71,21 @@ def is_project_fmu(path: Path) -> bool:
         Path(path).stem in ALL_BLOCKS
 
 
+def _sources(block: str) -> list[Path]:
+    """The files that go into a block's FMU (the model, the slave base, the block's slave)."""
+    model = sorted(p for p in MODEL.rglob("*.py") if "__pycache__" not in p.parts)
+    return [FMU_SOURCES / "__init__.py", SLAVE_BASE, *model, FMU_SOURCES / block / "__init__.py",
+            FMU_SOURCES / block / ALL_BLOCKS[block]]
+
+
+def _stage_core(core: Path, block: str, script: Path) -> None:
+    """``core``: a copy of the ``fmus`` package holding the model, the slave base and this block."""
+    for src in _sources(block):
+        dst = core / src.relative_to(FMU_SOURCES)
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(src, dst)
+
+
 def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]:
     """Write ``directory/<block>.fmu`` for each block, each passing fmpy's full validation."""
     from pythonfmu.builder import FmuBuilder
@@ -79,14 +97,10 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]
         script = FMU_SOURCES / block / ALL_BLOCKS[block]
         with tempfile.TemporaryDirectory(prefix=f"drifters_{block}_") as tmp:
             core = Path(tmp) / f"{script.stem}_core"
-            core.mkdir()
-            (core / "__init__.py").write_text('"""Shared drifters modules bundled in this FMU."""\n')
-            for src in SHARED:
-                shutil.copy2(src, core / src.name)
-            shutil.copy2(script, core / "slave.py")
+            _stage_core(core, block, script)
             staged = Path(tmp) / script.name
             staged.write_text(STUB.format(core=core.name, block=block, script=script.name,
-                                          cls=slave_class_name(script)))
+                                          module=script.stem, cls=slave_class_name(script)))
             built.append(FmuBuilder.build_FMU(staged, dest=fmu_path(block, directory),
                                               project_files=[core]))
         from fmpy.validation import validate_fmu
@@ -101,7 +115,7 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]
 
 def _stale(block: str, directory: Path) -> bool:
     path = fmu_path(block, directory)
-    sources = [FMU_SOURCES / block / ALL_BLOCKS[block]] + SHARED + [Path(__file__)]
+    sources = _sources(block) + [Path(__file__)]
     return not path.exists() or path.stat().st_mtime < max(f.stat().st_mtime for f in sources)
 
 

@@ -27,10 +27,10 @@ def _load(args) -> mission_mod.Mission:
 
 
 def _gain_report(mission) -> dict:
-    from . import physics
+    from fmus.model import control
 
     w, c, d = mission.wave, mission.controller, mission.drifter
-    a_max, c_min = physics.gain_limits(d.model_id, c.M, c.epsilon, c.A, w.alpha, w.k, w.omega,
+    a_max, c_min = control.gain_limits(d.model_id, c.M, c.epsilon, c.A, w.alpha, w.k, w.omega,
                                        w.H, d.cd_over_m)
     theorem = "6.4" if d.model == "drag" else "5.4"
     return {"theorem": theorem, "A": c.A, "C": c.C, "M": c.M, "epsilon": c.epsilon,

@@ -11,7 +11,7 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from .physics import GRADIENT
+from fmus.model.wave import GRADIENT
 from .system import CONTROLLER, OCEAN, VEHICLE
 
 

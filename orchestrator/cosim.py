@@ -8,7 +8,7 @@ import numpy as np
 
 from . import build as fmu_build
 from . import system as system_mod
-from .autonomy import DONE, FAILED
+from fmus.model.autonomy import DONE, FAILED
 from .master import Block, Fault, InterfaceError, Master
 from .mission import Mission
 from .observers.recorder import Recorder

@@ -13,7 +13,7 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from . import physics
+from fmus.model import vehicle
 
 
 class MissionError(ValueError):
@@ -36,7 +36,7 @@ class DrifterModel:
 
     @property
     def model_id(self) -> int:
-        return physics.MODELS[self.model]
+        return vehicle.MODELS[self.model]
 
 
 @dataclass(frozen=True)
@@ -176,8 +176,8 @@ def _positive(section: str, obj, *keys: str) -> None:
 
 def _validate(m: Mission) -> None:
     _positive("wave", m.wave, "H", "k", "omega")
-    if m.drifter.model not in physics.MODELS:
-        raise MissionError(f"drifter.model: expected one of {sorted(physics.MODELS)}, "
+    if m.drifter.model not in vehicle.MODELS:
+        raise MissionError(f"drifter.model: expected one of {sorted(vehicle.MODELS)}, "
                            f"got {m.drifter.model!r}")
     if m.drifter.model == "drag" and not m.drifter.cd_over_m > 0:
         raise MissionError(f"drifter.cd_over_m: the drag model needs cd_over_m > 0, "

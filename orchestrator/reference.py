@@ -17,7 +17,8 @@ import time
 
 import numpy as np
 
-from . import autonomy, estimation, physics
+
+from fmus.model import autonomy, control, vehicle, wave
 from .cosim import mission_over
 from .mission import Mission
 from .observers.recorder import Recorder
@@ -44,9 +45,9 @@ class _Loop:
 
     def measure(self, t, x, z, vs):
         """Per drifter: v, a, fz as its sensors see them at (t, state)."""
-        fx, fz = physics.flow(x, z, t, *self.wave)
-        v = physics.drifter_velocity(self.model, vs, fx)
-        a = (physics.drag_acceleration(v, fx, self.c) if self.model == physics.DRAG
+        fx, fz = wave.flow(x, z, t, *self.wave)
+        v = vehicle.drifter_velocity(self.model, vs, fx)
+        a = (vehicle.drag_acceleration(v, fx, self.c) if self.model == vehicle.DRAG
              else np.zeros_like(x))
         return v, a, fx, fz
 
@@ -58,14 +59,14 @@ class _Loop:
         rv = phase == autonomy.RENDEZVOUS
         if rv.any():
             alpha, k, omega, phi = params
-            out[:, rv] = np.array(physics.controller_outputs(
+            out[:, rv] = np.array(control.controller_outputs(
                 self.model, s.A, s.C, s.M, s.H, alpha, k, omega, phi, s.cd_over_m, t,
                 x, z, v, a, fz, x[l], v[l], a[l], x[r], v[r], a[r],
                 self.has_left, self.has_right))[:, rv]
         keep = (phase == autonomy.ESTIMATE) | (phase == autonomy.CONSENSUS)
         if keep.any():
             held = np.where(np.isnan(target), z, target)
-            out[0, keep] = estimation.depth_keeping_command(z, held, fz, s.keep_gain, s.M)[keep]
+            out[0, keep] = control.depth_keeping_command(z, held, fz, s.keep_gain, s.M)[keep]
         out[0, phase == autonomy.SURFACE] = (-fz + s.M)[phase == autonomy.SURFACE]
         stay = (phase == autonomy.DONE) | (phase == autonomy.FAILED)
         out[0, stay] = -fz[stay]

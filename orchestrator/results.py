@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .autonomy import DONE, FAILED, PHASES, SURFACE
+from fmus.model.autonomy import DONE, FAILED, PHASES, SURFACE
 from .mission import Mission
 
 SIGNALS = ("x", "z", "v", "u", "w", "e", "phase")  #: per drifter, in trajectories.csv / .nc

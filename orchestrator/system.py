@@ -18,7 +18,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from . import autonomy, estimation, physics
+
+from fmus.model import autonomy, sensors, wave
 from .mission import Mission
 
 OCEAN, VEHICLE, CONTROLLER = "wave_field", "drifter", "controller"
@@ -68,8 +69,8 @@ def build(mission: Mission) -> System:
     plan = mission.plan
     # the truth sizes the simulated sensor noise only (docs/estimation.md)
     scales = {f"scale_{k}": v for k, v in
-              estimation.signal_scales(w.H, w.alpha, w.k, w.omega).items()}
-    flow = ("fx", "fz", *(physics.GRADIENT if mission.simulation.coupling == "extrapolated" else ()))
+              sensors.signal_scales(w.H, w.alpha, w.k, w.omega).items()}
+    flow = ("fx", "fz", *(wave.GRADIENT if mission.simulation.coupling == "extrapolated" else ()))
     instances, connections = [], []
     for pos, i in enumerate(order):
         start = mission.drifters[i]

@@ -1,7 +1,7 @@
 """Depth-keeping drifters fed to the wave estimator without FMI (shared by the estimator's tests
 and examples/estimation_report.py).
 
-Each drifter is simulated as the co-simulation does it (physics.flow, physics.drifter_step with
+Each drifter is simulated as the co-simulation does it (ocean.flow, vehicle.drifter_step with
 the inputs held over DT = 0.1 s), and its controller is the loop the FMU runs once per step:
 ``estimator.observe(t, x, z, v, a, fz)`` on its own (optionally noisy) measurements, then
 ``u = depth_keeping_command(z, estimator.target_depth(), fz, GAIN, M)``.
@@ -13,8 +13,9 @@ import time
 
 import numpy as np
 
-from orchestrator import estimation as est
-from orchestrator import physics
+from fmus.model import control, sensors, vehicle
+from fmus.model import wave as ocean
+from fmus.model.estimation import estimator
 
 H, DT, GAIN, M, C_DRAG = 100.0, 0.1, 0.5, 10.0, 4.0
 
@@ -35,11 +36,11 @@ def run(waves, model, x0, z0, noise=0.0, seed=0, t_max=30000.0, est_kwargs=None,
     Returns (estimators, x of each drifter when its estimator finished, seconds spent in observe).
     """
     n = len(waves)
-    wave = {p: np.array([w[p] for w in waves], float) for p in est.PARAMETERS}
-    c = C_DRAG if model == physics.DRAG else 0.0
-    estimators = [est.WaveEstimator(H, model, c, **kw) for kw in (est_kwargs or [{}] * n)]
+    wave = {p: np.array([w[p] for w in waves], float) for p in estimator.PARAMETERS}
+    c = C_DRAG if model == vehicle.DRAG else 0.0
+    estimators = [estimator.WaveEstimator(H, model, c, **kw) for kw in (est_kwargs or [{}] * n)]
     if scales is None:
-        per = [est.signal_scales(H, w["alpha"], w["k"], w["omega"]) for w in waves]
+        per = [sensors.signal_scales(H, w["alpha"], w["k"], w["omega"]) for w in waves]
         scales = {name: np.array([s[name] for s in per]) for name in per[0]}
     rng = np.random.default_rng(seed)
     x, z, v = np.array(x0, float), np.array(z0, float), np.zeros(n)
@@ -47,10 +48,10 @@ def run(waves, model, x0, z0, noise=0.0, seed=0, t_max=30000.0, est_kwargs=None,
     active, step, observe_s = list(range(n)), 0, 0.0
     while active and step * DT <= t_max:
         t = step * DT
-        fx, fz = physics.flow(x, z, t, H, wave["alpha"], wave["k"], wave["omega"], wave["phi"])
-        vel = physics.drifter_velocity(model, v, fx)
-        a = physics.drag_acceleration(v, fx, c) if model == physics.DRAG else np.zeros(n)
-        m = est.add_noise(rng, {"x": x, "z": z, "v": vel, "a": a, "fz": fz}, noise, scales)
+        fx, fz = ocean.flow(x, z, t, H, wave["alpha"], wave["k"], wave["omega"], wave["phi"])
+        vel = vehicle.drifter_velocity(model, v, fx)
+        a = vehicle.drag_acceleration(v, fx, c) if model == vehicle.DRAG else np.zeros(n)
+        m = sensors.add_noise(rng, {"x": x, "z": z, "v": vel, "a": a, "fz": fz}, noise, scales)
         cols = [m[k].tolist() for k in ("x", "z", "v", "a", "fz")]
         still = []
         started = time.perf_counter()
@@ -64,7 +65,7 @@ def run(waves, model, x0, z0, noise=0.0, seed=0, t_max=30000.0, est_kwargs=None,
                 still.append(i)
         observe_s += time.perf_counter() - started
         active = still
-        u = est.depth_keeping_command(m["z"], target, m["fz"], GAIN, M)
-        x, z, v = physics.drifter_step(model, x, z, v, fx, fz, u, DT, H, c)
+        u = control.depth_keeping_command(m["z"], target, m["fz"], GAIN, M)
+        x, z, v = vehicle.drifter_step(model, x, z, v, fx, fz, u, DT, H, c)
         step += 1
     return estimators, x_done, observe_s

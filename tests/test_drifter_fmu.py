@@ -59,18 +59,18 @@ def test_lagrangian_acceleration_is_the_flow_change_over_the_step(fmus):
 @pytest.mark.parametrize("model, c", [(0, 0.0), (1, 4.0)])
 def test_with_the_flow_gradient_connected_the_step_extrapolates_along_the_path(fmus, model, c):
     """One step with gradient inputs: the flow extrapolated along the drifter's own path."""
-    from orchestrator import physics
+    from fmus.model import vehicle, wave
 
-    wave = (100.0, 10.0, 2 * math.pi / 50, 2 * math.pi / 50, 0.7)
+    w = (100.0, 10.0, 2 * math.pi / 50, 2 * math.pi / 50, 0.7)
     x0, z0, v0, u, dt = 12.0, -30.0, 0.05, 0.3, 0.4
-    fx, fz = physics.flow(x0, z0, 0.0, *wave)
-    grad = physics.flow_gradient(x0, z0, 0.0, *wave)
+    fx, fz = wave.flow(x0, z0, 0.0, *w)
+    grad = wave.flow_gradient(x0, z0, 0.0, *w)
     with Harness(fmus["drifter"], model=model, cd_over_m=c, H=100.0, x0=x0, z0=z0, v0=v0) as h:
-        h.set(fx=fx, fz=fz, u=u, **dict(zip(physics.GRADIENT, grad)))
+        h.set(fx=fx, fz=fz, u=u, **dict(zip(wave.GRADIENT, grad)))
         h.step(dt)
         got = h.get("x", "z")
-    rates = physics.path_rates(grad, v0 if model else fx, fz + u)
-    want = physics.drifter_step(model, x0, z0, v0, fx, fz, u, dt, 100.0, c, *rates)
-    held = physics.drifter_step(model, x0, z0, v0, fx, fz, u, dt, 100.0, c)
+    rates = vehicle.path_rates(grad, v0 if model else fx, fz + u)
+    want = vehicle.drifter_step(model, x0, z0, v0, fx, fz, u, dt, 100.0, c, *rates)
+    held = vehicle.drifter_step(model, x0, z0, v0, fx, fz, u, dt, 100.0, c)
     assert got == pytest.approx(want[:2], abs=1e-12)
     assert max(abs(a - b) for a, b in zip(want[:2], held[:2])) > 1e-4  # the gradient mattered

@@ -1,8 +1,8 @@
 """Wave-parameter estimation (orchestrator/estimation.py) against drifters simulated here.
 
-The simulation is the project's: physics.flow and physics.drifter_step (Euler, inputs held over the
-step, dt = 0.1 s), the drifter's depth held by estimation.depth_keeping_command towards the
-estimator's target depth, and for the drag model a = physics.drag_acceleration(v, fx, c) with the
+The simulation is the project's: ocean.flow and vehicle.drifter_step (Euler, inputs held over the
+step, dt = 0.1 s), the drifter's depth held by control.depth_keeping_command towards the
+estimator's target depth, and for the drag model a = vehicle.drag_acceleration(v, fx, c) with the
 flow at the current time.  The true wave is only used to make the samples and to grade the result.
 """
 from __future__ import annotations
@@ -15,11 +15,12 @@ import pytest
 
 import depth_keeping
 from depth_keeping import DT, GAIN, H, M
-from orchestrator import estimation as est
-from orchestrator import physics
+from fmus.model import control, sensors, vehicle
+from fmus.model import wave as ocean
+from fmus.model.estimation import estimator, fit, lemma42
 
 TWO_PI = 2.0 * math.pi
-MODELS = [physics.LAGRANGIAN, physics.DRAG]
+MODELS = [vehicle.LAGRANGIAN, vehicle.DRAG]
 FIG2 = dict(alpha=10.0, k=TWO_PI / 50, omega=TWO_PI / 50, phi=0.7)
 FIG3 = dict(alpha=10.0, k=TWO_PI / 100, omega=TWO_PI / 1000, phi=-2.0)
 
@@ -31,11 +32,11 @@ def simulate(*args, **kwargs):
 
 def errors(e, wave):
     """Relative errors of alpha, k, omega and the absolute phase error (mod 2 pi)."""
-    assert e.status == est.CONVERGED, (e.status, e.failure, e.log)
+    assert e.status == estimator.CONVERGED, (e.status, e.failure, e.log)
     g = e.estimate
     return {"alpha": abs(g["alpha"] / wave["alpha"] - 1.0), "k": abs(g["k"] / wave["k"] - 1.0),
             "omega": abs(g["omega"] / wave["omega"] - 1.0),
-            "phi": abs(est.wrap_angle(g["phi"] - wave["phi"]))}
+            "phi": abs(lemma42.wrap_angle(g["phi"] - wave["phi"]))}
 
 
 # --- the formulas ---------------------------------------------------------------------------
@@ -44,7 +45,7 @@ def _rk4_period(wave, z, periods=1):
     """Integrate dx/dt = fx(x, z, t) finely (RK4) until theta has fallen by 2 pi * periods:
     the period and displacement straight from the flow, independent of the closed forms."""
     k, om, phi = wave["k"], wave["omega"], wave["phi"]
-    f = lambda x, t: physics.flow(x, z, t, H, wave["alpha"], k, om, phi)[0]
+    f = lambda x, t: ocean.flow(x, z, t, H, wave["alpha"], k, om, phi)[0]
     x, t, h = 0.0, 0.0, 2.0 * math.pi / om / 20000
     theta0 = phi
     while True:
@@ -63,7 +64,7 @@ def _rk4_period(wave, z, periods=1):
 
 @pytest.mark.parametrize("wave,z", [(FIG2, -33.0), (FIG2, -90.0), (FIG3, -45.0), (FIG3, -57.0)])
 def test_period_and_drift_match_the_integrated_flow(wave, z):
-    r, T, dX = est.period_and_drift(H, wave["alpha"], wave["k"], wave["omega"], z)
+    r, T, dX = lemma42.period_and_drift(H, wave["alpha"], wave["k"], wave["omega"], z)
     assert abs(r) < 1.0
     T_num, dX_num = _rk4_period(wave, z)
     assert T_num == pytest.approx(T, rel=1e-6)
@@ -71,7 +72,7 @@ def test_period_and_drift_match_the_integrated_flow(wave, z):
 
 
 def test_period_and_drift_report_trapping_where_r_exceeds_one():
-    r, T, dX = est.period_and_drift(H, FIG3["alpha"], FIG3["k"], FIG3["omega"], -20.0)
+    r, T, dX = lemma42.period_and_drift(H, FIG3["alpha"], FIG3["k"], FIG3["omega"], -20.0)
     assert r == pytest.approx(FIG3["k"] * 10 * math.pi * math.cos(-0.2 * math.pi)
                               / (FIG3["omega"] * H))
     assert r > 1 and T == math.inf and math.isnan(dX)
@@ -83,21 +84,21 @@ def test_lemma42_inverts_the_forward_formulas():
         w = dict(alpha=rng.uniform(1, 30), k=rng.choice([-1, 1]) * TWO_PI / rng.uniform(10, 300),
                  omega=TWO_PI / rng.uniform(20, 3000))
         z1, z2 = rng.uniform(-99, -1, 2)
-        (r1, T1, dX1), (r2, T2, _) = (est.period_and_drift(H, w["alpha"], w["k"], w["omega"], z)
+        (r1, T1, dX1), (r2, T2, _) = (lemma42.period_and_drift(H, w["alpha"], w["k"], w["omega"], z)
                                       for z in (z1, z2))
         c1, c2 = math.cos(math.pi * z1 / H), math.cos(math.pi * z2 / H)
         if max(abs(r1), abs(r2)) >= 0.95 or abs(c1 * c1 - c2 * c2) < 0.05 or abs(r1) < 0.05:
             continue
-        got = est.lemma42(H, z1, z2, T1, T2, dX1)
+        got = lemma42.lemma42(H, z1, z2, T1, T2, dX1)
         for p in ("alpha", "k", "omega"):
             assert got[p] == pytest.approx(w[p], rel=1e-7), p
 
 
 def test_lemma42_refuses_what_it_cannot_solve():
     with pytest.raises(ValueError, match="cos"):
-        est.lemma42(H, -30.0, -70.0, 60.0, 55.0, 1.0)  # cos^2 equal above and below mid-depth
+        lemma42.lemma42(H, -30.0, -70.0, 60.0, 55.0, 1.0)  # cos^2 equal above and below mid-depth
     with pytest.raises(ValueError, match="ordered"):
-        est.lemma42(H, -30.0, -45.0, 50.0, 60.0, 1.0)  # longer period nearer mid-depth: impossible
+        lemma42.lemma42(H, -30.0, -45.0, 50.0, 60.0, 1.0)  # longer period nearer mid-depth: impossible
 
 
 def test_lemma42_phase_resolves_the_arcsin_ambiguity():
@@ -105,21 +106,21 @@ def test_lemma42_phase_resolves_the_arcsin_ambiguity():
     t = np.linspace(0.0, 5.0, 51)
     x = np.zeros_like(t)
     z = np.full_like(t, -30.0)
-    fx, fz = physics.flow(x, z, t, H, **w)
-    phi = est.lemma42_phase(H, w["alpha"], w["k"], w["omega"], t, x, z, fx, fz)
-    assert abs(est.wrap_angle(phi - w["phi"])) < 1e-12
+    fx, fz = ocean.flow(x, z, t, H, **w)
+    phi = lemma42.lemma42_phase(H, w["alpha"], w["k"], w["omega"], t, x, z, fx, fz)
+    assert abs(lemma42.wrap_angle(phi - w["phi"])) < 1e-12
     naive = np.arcsin(fx / (w["alpha"] * math.pi / H * np.cos(math.pi * z / H))) + w["omega"] * t
-    assert abs(est.wrap_angle(np.mean(naive) - w["phi"])) > 1.0
+    assert abs(lemma42.wrap_angle(np.mean(naive) - w["phi"])) > 1.0
 
 
 def test_depth_keeping_command_holds_the_depth_against_the_flow():
     z, t = -10.0, 0.0
     errs = []
     for _ in range(600):
-        fx, fz = physics.flow(0.0, z, t, H, **FIG2)
-        u = est.depth_keeping_command(z, -40.0, fz, GAIN, M)
+        fx, fz = ocean.flow(0.0, z, t, H, **FIG2)
+        u = control.depth_keeping_command(z, -40.0, fz, GAIN, M)
         assert abs(u + fz) <= M + 1e-12
-        _, z, _ = physics.drifter_step(physics.LAGRANGIAN, 0.0, z, 0.0, fx, fz, u, DT, H, 0.0)
+        _, z, _ = vehicle.drifter_step(vehicle.LAGRANGIAN, 0.0, z, 0.0, fx, fz, u, DT, H, 0.0)
         t += DT
         errs.append(z + 40.0)
     assert errs[0] == pytest.approx(30.0 - M * DT)  # saturated: moves down at M
@@ -136,21 +137,21 @@ def test_fit_recovers_the_wave_exactly_from_a_coarse_euler_track():
     for z in (-40.0, -45.0):
         for _ in range(400):
             t = len(ts) * 2.0
-            fx, _ = physics.flow(x, z, t, H, **w)
+            fx, _ = ocean.flow(x, z, t, H, **w)
             ts.append(t), xs.append(x), zs.append(z)
             x += 2.0 * fx
     t, x, z = map(np.array, (ts, xs, zs))
-    fx, fz = physics.flow(x, z, t, H, **w)
+    fx, fz = ocean.flow(x, z, t, H, **w)
     guess = [(w["k"] * 1.03, w["omega"] * 0.99)]
-    got, info = est.fit_wave(H, t, x, z, fx, fz, guess)
+    got, info = fit.fit_wave(H, t, x, z, fx, fz, guess)
     for p in ("alpha", "k", "omega"):
         assert got[p] == pytest.approx(w[p], rel=1e-10), p
-    assert abs(est.wrap_angle(got["phi"] - w["phi"])) < 1e-10
+    assert abs(lemma42.wrap_angle(got["phi"] - w["phi"])) < 1e-10
     assert info["residual_fraction"] < 1e-20
     # and the fit is not just echoing its start: a shifted phase start is pulled back
-    got2, _ = est.fit_wave(H, t, x, z, fx, fz, (), start=dict(w, phi=w["phi"] + 0.3,
+    got2, _ = fit.fit_wave(H, t, x, z, fx, fz, (), start=dict(w, phi=w["phi"] + 0.3,
                                                               alpha=w["alpha"] * 1.1))
-    assert abs(est.wrap_angle(got2["phi"] - w["phi"])) < 1e-10
+    assert abs(lemma42.wrap_angle(got2["phi"] - w["phi"])) < 1e-10
 
 
 # --- the estimator on simulated drifters ----------------------------------------------------
@@ -166,7 +167,7 @@ def test_fig2_and_fig3_waves_are_recovered(model):
         for p in ("alpha", "k", "omega"):
             assert lemma[p] == pytest.approx(wave[p], rel=1e-2), p
         for p in e.phases[-2:]:  # the held depths really are periodic ones
-            r, T, _ = est.period_and_drift(H, wave["alpha"], wave["k"], wave["omega"], p["z"])
+            r, T, _ = lemma42.period_and_drift(H, wave["alpha"], wave["k"], wave["omega"], p["z"])
             assert abs(r) < 1 and p["T"] == pytest.approx(T, rel=1e-2)
     assert e2.t_done < 400.0  # a few 50 s periods
     assert e3.t_done < 8000.0  # trapped at the first depth, then two ~1000 s periods
@@ -195,11 +196,11 @@ def test_tiny_displacement_still_gives_k_through_the_fit():
     # held 1.6 m and 0.8 m from mid-depth: dX per period is 6 mm and 1.5 mm, far below the
     # position noise (8 cm per sample), so (7) cannot give k; the fit of fz against fx still does
     d1 = 0.05
-    z1 = float(physics.depth_from_d(d1, H))
-    r, _, dX = est.period_and_drift(H, FIG2["alpha"], FIG2["k"], FIG2["omega"], z1)
+    z1 = float(control.depth_from_d(d1, H))
+    r, _, dX = lemma42.period_and_drift(H, FIG2["alpha"], FIG2["k"], FIG2["omega"], z1)
     assert dX < 0.01
     for seed in (1, 2):
-        [e] = simulate([FIG2], physics.LAGRANGIAN, [0.0], [-10.0], noise=0.01, seed=seed,
+        [e] = simulate([FIG2], vehicle.LAGRANGIAN, [0.0], [-10.0], noise=0.01, seed=seed,
                        est_kwargs=[dict(z1=z1)])
         err = errors(e, FIG2)
         assert err["k"] < 0.02 and err["alpha"] < 0.02, err
@@ -207,69 +208,69 @@ def test_tiny_displacement_still_gives_k_through_the_fit():
 
 def test_trapped_start_moves_towards_mid_depth_and_recovers():
     z1 = -20.0  # Fig. 3 wave: r = 2.5 there, the drifter is carried at the phase speed
-    r1, _, _ = est.period_and_drift(H, FIG3["alpha"], FIG3["k"], FIG3["omega"], z1)
+    r1, _, _ = lemma42.period_and_drift(H, FIG3["alpha"], FIG3["k"], FIG3["omega"], z1)
     assert r1 > 1
-    [e] = simulate([FIG3], physics.DRAG, [1.0], [-20.0], est_kwargs=[dict(z1=z1)])
+    [e] = simulate([FIG3], vehicle.DRAG, [1.0], [-20.0], est_kwargs=[dict(z1=z1)])
     assert max(errors(e, FIG3).values()) < 1e-3
     assert any("trapped" in msg for _, msg in e.log)
     for p in e.phases[-2:]:
         assert abs(p["cos"]) < abs(math.cos(math.pi * z1 / H))
-        r, _, _ = est.period_and_drift(H, FIG3["alpha"], FIG3["k"], FIG3["omega"], p["z"])
+        r, _, _ = lemma42.period_and_drift(H, FIG3["alpha"], FIG3["k"], FIG3["omega"], p["z"])
         assert abs(r) < 1
 
 
 def test_too_weak_a_wave_fails_with_a_reason():
     weak = dict(FIG2, alpha=1e-8)  # |fx|, |fz| ~ 1e-9 m/s
-    [e] = simulate([weak], physics.LAGRANGIAN, [0.0], [-10.0])
-    assert e.status == est.FAILED and e.estimate is None
+    [e] = simulate([weak], vehicle.LAGRANGIAN, [0.0], [-10.0])
+    assert e.status == estimator.FAILED and e.estimate is None
     assert "too weak" in e.failure
 
 
 def test_pure_sensor_noise_fails_rather_than_inventing_a_wave():
     calm = dict(alpha=0.0, k=TWO_PI / 50, omega=TWO_PI / 50, phi=0.0)
     scales = {"x": 1.0, "z": 0.3, "v": 1e-3, "a": 1e-3, "fz": 1e-3}
-    [e] = simulate([calm], physics.LAGRANGIAN, [0.0], [-10.0], noise=1.0, seed=3, scales=scales)
-    assert e.status == est.FAILED and e.estimate is None and e.failure
+    [e] = simulate([calm], vehicle.LAGRANGIAN, [0.0], [-10.0], noise=1.0, seed=3, scales=scales)
+    assert e.status == estimator.FAILED and e.estimate is None and e.failure
 
 
 def test_a_wave_that_traps_at_every_depth_fails():
     slow = dict(alpha=20.0, k=TWO_PI / 20, omega=TWO_PI / 1e6, phi=0.3)  # r ~ 3e4 cos
-    [e] = simulate([slow], physics.LAGRANGIAN, [0.0], [-10.0], t_max=20000.0)
-    assert e.status == est.FAILED and e.estimate is None
+    [e] = simulate([slow], vehicle.LAGRANGIAN, [0.0], [-10.0], t_max=20000.0)
+    assert e.status == estimator.FAILED and e.estimate is None
     assert "no periodic motion" in e.failure
 
 
 def test_estimator_rejects_depths_lemma42_cannot_use():
     with pytest.raises(ValueError):
-        est.WaveEstimator(H, physics.LAGRANGIAN, z1=-30.0, z2=-70.0)  # same cos^2
+        estimator.WaveEstimator(H, vehicle.LAGRANGIAN, z1=-30.0, z2=-70.0)  # same cos^2
     with pytest.raises(ValueError):
-        est.WaveEstimator(H, physics.DRAG, cd_over_m=0.0)
+        estimator.WaveEstimator(H, vehicle.DRAG, cd_over_m=0.0)
 
 
 def test_observe_is_cheap_per_sample():
-    e = est.WaveEstimator(H, physics.LAGRANGIAN, z1=-40.0)
+    e = estimator.WaveEstimator(H, vehicle.LAGRANGIAN, z1=-40.0)
     x, z, n = 0.0, -40.0, 20000
     start = time.perf_counter()
     for i in range(n):
-        fx, fz = physics.flow(x, z, i * DT, H, **FIG3)
+        fx, fz = ocean.flow(x, z, i * DT, H, **FIG3)
         e.observe(i * DT, x, z, fx, 0.0, fz)
         x += fx * DT
         z = e.target_depth()
     per_sample = (time.perf_counter() - start) / n
-    assert e.status in (est.DEPTH1, est.DEPTH2, est.SETTLING)  # still recording: no fit yet
+    assert e.status in (estimator.DEPTH1, estimator.DEPTH2, estimator.SETTLING)  # still recording: no fit yet
     assert per_sample < 50e-6
 
 
 # --- noise model and consensus --------------------------------------------------------------
 
 def test_add_noise_has_the_documented_statistics():
-    scales = est.signal_scales(H, **{p: FIG3[p] for p in ("alpha", "k", "omega")})
+    scales = sensors.signal_scales(H, **{p: FIG3[p] for p in ("alpha", "k", "omega")})
     assert scales["v"] == pytest.approx(10 * math.pi / H)
     assert scales["fz"] == pytest.approx(10 * FIG3["k"])
     assert scales["x"] == pytest.approx(1 / FIG3["k"]) and scales["z"] == pytest.approx(H / math.pi)
     rng = np.random.default_rng(1)
     zeros = np.zeros(200000)
-    out = est.add_noise(rng, {"t": zeros, "v": zeros, "z": zeros}, 0.01, scales)
+    out = sensors.add_noise(rng, {"t": zeros, "v": zeros, "z": zeros}, 0.01, scales)
     assert np.array_equal(out["t"], zeros)
     assert np.std(out["v"]) == pytest.approx(0.01 * scales["v"], rel=0.01)
     assert np.std(out["z"]) == pytest.approx(0.01 * scales["z"], rel=0.01)
@@ -279,12 +280,12 @@ def test_add_noise_has_the_documented_statistics():
 def test_consensus_is_the_exact_average_once_the_line_is_crossed():
     """40 drifters, neighbours only: all hold the fleet's average after N - 1 steps (the phases
     straddle +-pi, so their average is the circular mean near pi, not the naive one near 0)."""
-    from orchestrator import autonomy
+    from fmus.model import autonomy
 
     n, rng = 40, np.random.default_rng(4)
     y = np.column_stack([10 + rng.normal(0, 0.1, n), 0.06 + rng.normal(0, 1e-3, n),
                          0.006 + rng.normal(0, 1e-4, n),
-                         est.wrap_angle(math.pi + rng.normal(0, 0.05, n))])
+                         lemma42.wrap_angle(math.pi + rng.normal(0, 0.05, n))])
     logics = [autonomy.DrifterLogic(autonomy.Settings(
         model=0, H=H, cd_over_m=0.0, A=0.3, C=0.2, M=10.0, has_left=i > 0, has_right=i < n - 1))
         for i in range(n)]
@@ -303,7 +304,7 @@ def test_consensus_is_the_exact_average_once_the_line_is_crossed():
     assert steps >= n - 1  # nobody can know the far end's estimate sooner
     assert np.abs(got[:, :3] - y[:, :3].mean(axis=0)).max() < 1e-12 * np.abs(y[:, :3]).max()
     circular = math.atan2(np.sin(y[:, 3]).mean(), np.cos(y[:, 3]).mean())
-    assert np.abs(est.wrap_angle(got[:, 3] - circular)).max() < 1e-12
+    assert np.abs(lemma42.wrap_angle(got[:, 3] - circular)).max() < 1e-12
     assert abs(abs(circular) - math.pi) < 0.05  # near +-pi
     assert all(lg.phase == autonomy.RENDEZVOUS for lg in logics)
 
@@ -311,7 +312,7 @@ def test_consensus_is_the_exact_average_once_the_line_is_crossed():
 def test_views_of_the_samples_kept_alive_elsewhere_change_nothing(monkeypatch):
     # a dask worker's sampling profiler can hold the frame of _update / _crossing, and with it
     # their numpy views of the sample buffers, past the call (BufferError on the next append)
-    plain = simulate([FIG2], physics.LAGRANGIAN, [0.0], [-10.0])[0]
+    plain = simulate([FIG2], vehicle.LAGRANGIAN, [0.0], [-10.0])[0]
     frombuffer, kept = np.frombuffer, []
 
     def keeping(*args, **kwargs):
@@ -319,6 +320,6 @@ def test_views_of_the_samples_kept_alive_elsewhere_change_nothing(monkeypatch):
         return kept[-1]
 
     monkeypatch.setattr(np, "frombuffer", keeping)
-    held = simulate([FIG2], physics.LAGRANGIAN, [0.0], [-10.0])[0]
-    assert kept and held.status == est.CONVERGED, (held.status, held.failure)
+    held = simulate([FIG2], vehicle.LAGRANGIAN, [0.0], [-10.0])[0]
+    assert kept and held.status == estimator.CONVERGED, (held.status, held.failure)
     assert held.estimate == plain.estimate and held.t_done == plain.t_done

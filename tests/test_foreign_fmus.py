@@ -16,7 +16,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime, fmi2Terminated
 
-from orchestrator import physics
+from fmus.model import wave
 from tests.foreign import build_fmu
 
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
@@ -67,7 +67,7 @@ def last_successful_time(slave) -> float:
 def flow_at(x, z, t):
     """(1) with the FMUs' default parameters (their start values)."""
     start = {v.name: v.start for v in build_fmu.probe_variables() if v.causality == "parameter"}
-    return physics.flow(x, z, t, **start)
+    return wave.flow(x, z, t, **start)
 
 
 # --- validation and interface ---------------------------------------------------------------------
@@ -97,8 +97,8 @@ def _interface(path):
 def test_wave_probe_has_the_wave_field_interface(foreign_fmus, wave_field_fmu):
     """Ours less the optional flow gradient: the probe runs with the flow held over the step."""
     ours, foreign = _interface(wave_field_fmu), _interface(foreign_fmus["wave_probe"])
-    assert set(physics.GRADIENT) <= ours.keys()
-    assert foreign.keys() == ours.keys() - set(physics.GRADIENT)
+    assert set(wave.GRADIENT) <= ours.keys()
+    assert foreign.keys() == ours.keys() - set(wave.GRADIENT)
     for name, (*attrs, start, vr) in foreign.items():
         *our_attrs, our_start, our_vr = ours[name]
         assert (attrs, vr) == (our_attrs, our_vr), name
@@ -148,7 +148,7 @@ def test_probe_matches_physics_flow(foreign_fmus, key, names):
             x, z = rng.uniform(-3 * H, 3 * H), rng.uniform(-H, 0.0)
             s.setReal([vx, vz], [x, z])
             fx, fz = s.getReal([vfx, vfz])  # direct feedthrough: no step between set and get
-            ref = physics.flow(x, z, t, **WAVE)
+            ref = wave.flow(x, z, t, **WAVE)
             worst = max(worst, abs(fx - ref[0]), abs(fz - ref[1]))
         assert worst <= 1e-12
         assert last_successful_time(s) == pytest.approx(t, abs=1e-12)

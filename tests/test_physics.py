@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from orchestrator import physics
+from fmus.model import control, vehicle, wave
 
 H, ALPHA, K, OMEGA = 100.0, 10.0, 2 * math.pi / 50, 2 * math.pi / 50
 
@@ -21,15 +21,15 @@ def test_flow_and_gradient_scalar_is_flow_and_flow_gradient():
         x, z, t, phi = (float(rng.uniform(-200, 200)), float(rng.uniform(-H, 0)),
                         float(rng.uniform(0, 2000)), float(rng.uniform(-4, 4)))
         args = (x, z, t, H, ALPHA, K, OMEGA, phi)
-        assert same(physics.flow_and_gradient_scalar(*args),
-                    (*physics.flow(*args), *physics.flow_gradient(*args)))
+        assert same(wave.flow_and_gradient_scalar(*args),
+                    (*wave.flow(*args), *wave.flow_gradient(*args)))
     for z in (0.0, -0.0, -H, -H / 2):
         args = (1.0, z, 0.0, H, ALPHA, K, OMEGA, 0.0)
-        assert same(physics.flow_and_gradient_scalar(*args),
-                    (*physics.flow(*args), *physics.flow_gradient(*args)))
+        assert same(wave.flow_and_gradient_scalar(*args),
+                    (*wave.flow(*args), *wave.flow_gradient(*args)))
 
 
-@pytest.mark.parametrize("model, c", [(physics.LAGRANGIAN, 0.0), (physics.DRAG, 4.0)])
+@pytest.mark.parametrize("model, c", [(vehicle.LAGRANGIAN, 0.0), (vehicle.DRAG, 4.0)])
 def test_drifter_step_scalar_is_drifter_step(model, c):
     rng = np.random.default_rng(11)
     cases = [(float(rng.uniform(-100, 100)), float(rng.uniform(-H, 0)), float(rng.normal(0, .3)),
@@ -40,11 +40,11 @@ def test_drifter_step_scalar_is_drifter_step(model, c):
               (0.0, -0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0), (0.0, -1.0, 0.0, 0.0, 0.0, 0.5, 1.0, 0.0, 3.0)]
     for x, z, v, fx, fz, u, dt, rx, rz in cases:
         args = (model, x, z, v, fx, fz, u, dt, H, c)
-        assert same(physics.drifter_step_scalar(*args, rx, rz), physics.drifter_step(*args, rx, rz))
-        assert same(physics.drifter_step_scalar(*args), physics.drifter_step(*args, 0.0, 0.0))
+        assert same(vehicle.drifter_step_scalar(*args, rx, rz), vehicle.drifter_step(*args, rx, rz))
+        assert same(vehicle.drifter_step_scalar(*args), vehicle.drifter_step(*args, 0.0, 0.0))
 
 
-@pytest.mark.parametrize("model, c", [(physics.LAGRANGIAN, 0.0), (physics.DRAG, 4.0)])
+@pytest.mark.parametrize("model, c", [(vehicle.LAGRANGIAN, 0.0), (vehicle.DRAG, 4.0)])
 def test_controller_outputs_scalar_is_controller_outputs(model, c):
     rng = np.random.default_rng(12)
     A, C, M, phi = 0.3, 0.2, 10.0, 0.4
@@ -63,14 +63,14 @@ def test_controller_outputs_scalar_is_controller_outputs(model, c):
         for t, x, z, v, a, fz, xl, vl, al, xr, vr, ar in cases:
             args = (model, A, C, M, H, ALPHA, K, OMEGA, phi, c, t, x, z, v, a, fz,
                     xl, vl, al, xr, vr, ar, has_left, has_right)
-            assert same(physics.controller_outputs_scalar(*args),
-                        physics.controller_outputs(*args)), args
+            assert same(control.controller_outputs_scalar(*args),
+                        control.controller_outputs(*args)), args
 
 
 WAVES = {  # name -> (flow, flow_gradient, its parameters after (x, z, t, H))
-    "mode-1": (physics.flow, physics.flow_gradient, (ALPHA, K, OMEGA, 0.7)),
-    "two-layer": (physics.flow_two_layer, physics.flow_gradient_two_layer, (5.0, 30.0, K, OMEGA, 0.7)),
-    "superposition": (physics.flow_superposition, physics.flow_gradient_superposition,
+    "mode-1": (wave.flow, wave.flow_gradient, (ALPHA, K, OMEGA, 0.7)),
+    "two-layer": (wave.flow_two_layer, wave.flow_gradient_two_layer, (5.0, 30.0, K, OMEGA, 0.7)),
+    "superposition": (wave.flow_superposition, wave.flow_gradient_superposition,
                       (((ALPHA, K, OMEGA, 0.7), (3.0, 2 * K, 0.5 * OMEGA, -1.0)),)),
 }
 
@@ -100,9 +100,9 @@ def test_flow_gradient_is_the_derivative_of_the_flow(wave):
 def _true_step(model, c, params, x, z, v, t, u, dt, n=2000):
     """The drifter in the flow along its path (u held), by fine RK4: what drifter_step approximates."""
     def rhs(tt, s):
-        fx, fz = physics.flow(s[0], s[1], tt, H, *params)
-        return np.array([s[2] if model == physics.DRAG else fx, fz + u,
-                         -c * (s[2] - fx) if model == physics.DRAG else 0.0])
+        fx, fz = wave.flow(s[0], s[1], tt, H, *params)
+        return np.array([s[2] if model == vehicle.DRAG else fx, fz + u,
+                         -c * (s[2] - fx) if model == vehicle.DRAG else 0.0])
     s, h = np.array([x, z, v]), dt / n
     for i in range(n):
         tt = t + i * h
@@ -114,7 +114,7 @@ def _true_step(model, c, params, x, z, v, t, u, dt, n=2000):
     return s[:2]
 
 
-@pytest.mark.parametrize("model, c", [(physics.LAGRANGIAN, 0.0), (physics.DRAG, 4.0)])
+@pytest.mark.parametrize("model, c", [(vehicle.LAGRANGIAN, 0.0), (vehicle.DRAG, 4.0)])
 def test_the_flow_rates_make_the_step_second_order(model, c):
     """Local error O(dt^2) with the flow held, O(dt^3) with it extrapolated along the path."""
     params = (ALPHA, K, OMEGA, 0.7)
@@ -122,12 +122,12 @@ def test_the_flow_rates_make_the_step_second_order(model, c):
     errors = {False: [], True: []}
     for dt in (0.8, 0.4):
         exact = _true_step(model, c, params, x, z, v, t, u, dt)
-        fx, fz = physics.flow(x, z, t, H, *params)
-        vx = v if model == physics.DRAG else fx
-        rates = physics.path_rates(physics.flow_gradient(x, z, t, H, *params), vx, fz + u)
+        fx, fz = wave.flow(x, z, t, H, *params)
+        vx = v if model == vehicle.DRAG else fx
+        rates = vehicle.path_rates(wave.flow_gradient(x, z, t, H, *params), vx, fz + u)
         for extrapolated in (False, True):
             rx, rz = rates if extrapolated else (0.0, 0.0)
-            got = physics.drifter_step(model, x, z, v, fx, fz, u, dt, H, c, rx, rz)
+            got = vehicle.drifter_step(model, x, z, v, fx, fz, u, dt, H, c, rx, rz)
             errors[extrapolated].append(np.hypot(*(np.array(got[:2]) - exact)))
     held, extrapolated = (e[0] / e[1] for e in (errors[False], errors[True]))
     assert 3.0 < held < 5.0  # halving dt quarters the error: second-order local, first-order global

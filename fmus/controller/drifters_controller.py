@@ -5,7 +5,8 @@ The mission logic is orchestrator/autonomy.py (bundled); this class only binds F
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Variability, String
 
-from drifters_controller_core import autonomy, estimation, fmu_base, physics  # bundled by `drifters build`
+from ..model import autonomy, sensors, vehicle
+from ..slave_base import Slave
 
 OWN = (("x", "own position", "m"), ("z", "own height (surface 0, bottom -H)", "m"),
        ("v", "own horizontal velocity", "m/s"), ("a", "own horizontal acceleration", "m/s2"),
@@ -15,7 +16,7 @@ BROADCAST_UNITS = {"alpha_hat": "m2/s", "k_hat": "rad/m", "omega_hat": "rad/s", 
                    "t_surface": "s"}
 
 
-class Controller(fmu_base.Slave):
+class Controller(Slave):
     author = "drifters project"
     description = ("Distributed controller of one drifter: wave estimation, consensus, rendezvous "
                    "laws (9)/(14) with depth law (12), synchronous surfacing")
@@ -23,7 +24,7 @@ class Controller(fmu_base.Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         p = self.parameter
-        p("model", physics.LAGRANGIAN, "0 = Lagrangian (3), law (9); 1 = drag (2), law (14)", kind="integer")
+        p("model", vehicle.LAGRANGIAN, "0 = Lagrangian (3), law (9); 1 = drag (2), law (14)", kind="integer")
         p("A", 0.3, "magnitude of the virtual law, < 1/(1 + epsilon)", "1")
         p("C", 0.2, "depth-law convergence rate", "1/s")
         p("M", 10.0, "bound on the depth-rate command after cancelling fz", "m/s")
@@ -89,7 +90,7 @@ class Controller(fmu_base.Slave):
     def advance(self, t, dt):
         s = dict(x=self.x, z=self.z, v=self.v, a=self.a, fz=self.fz)
         if self._rng is not None and self.logic.phase == autonomy.ESTIMATE:
-            s = estimation.add_noise(self._rng, s, self.noise, self._scales)
+            s = sensors.add_noise(self._rng, s, self.noise, self._scales)
         self.logic.advance(t, dt, s["x"], s["z"], s["v"], s["a"], s["fz"], self.x_left, self.x_right,
                            self._neighbour("left", autonomy.FROM_LEFT),
                            self._neighbour("right", autonomy.FROM_RIGHT))

@@ -1,14 +1,15 @@
 """Vehicle plant FMU: one drifter, Lagrangian (3) or linear drag (2), depth held in [-H, 0]."""
-from drifters_drifter_core import fmu_base, physics  # bundled by `drifters build`
+from ..model import vehicle
+from ..slave_base import Slave
 
 
-class Drifter(fmu_base.Slave):
+class Drifter(Slave):
     author = "drifters project"
     description = "Underwater drifter: moves with (3) or is dragged by (2) the water; controls dz/dt = fz + u"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("model", physics.LAGRANGIAN, "0 = Lagrangian (3), 1 = linear drag (2)",
+        self.parameter("model", vehicle.LAGRANGIAN, "0 = Lagrangian (3), 1 = linear drag (2)",
                        kind="integer")
         self.parameter("cd_over_m", 0.0, "drag parameter over mass (drag model)", "1/s")
         self.vehicle_signals(" (drag model)")
@@ -23,18 +24,18 @@ class Drifter(fmu_base.Slave):
 
     def advance(self, t, dt):
         fx, fz = self.fx, self.fz
-        vx, vz = (self._vs if self.model == physics.DRAG else fx), fz + self.u
-        rx, rz = physics.path_rates((self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx,
+        vx, vz = (self._vs if self.model == vehicle.DRAG else fx), fz + self.u
+        rx, rz = vehicle.path_rates((self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx,
                                      self.dfz_dz, self.dfz_dt), vx, vz)
-        self.x, self.z, self._vs = physics.drifter_step_scalar(
+        self.x, self.z, self._vs = vehicle.drifter_step_scalar(
             self.model, self.x, self.z, self._vs, fx, fz, self.u, dt, self.H, self.cd_over_m,
             rx, rz)
         self._fx_held, self._last_dt = self.fx, dt
 
     def refresh(self):
-        self.v = physics.drifter_velocity(self.model, self._vs, self.fx)
-        if self.model == physics.DRAG:
-            self.a = physics.drag_acceleration(self._vs, self.fx, self.cd_over_m)
+        self.v = vehicle.drifter_velocity(self.model, self._vs, self.fx)
+        if self.model == vehicle.DRAG:
+            self.a = vehicle.drag_acceleration(self._vs, self.fx, self.cd_over_m)
         elif self._fx_held is not None and self._last_dt > 0:
             # Lagrangian: the flow's change along the path over the last step (not used by the laws)
             self.a = (self.fx - self._fx_held) / self._last_dt

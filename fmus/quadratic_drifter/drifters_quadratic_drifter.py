@@ -1,8 +1,9 @@
 """Vehicle plant FMU: a second-order drifter with quadratic drag (the paper's nonlinear second order)."""
-from drifters_quadratic_drifter_core import fmu_base, physics  # bundled by `drifters build`
+from ..model import vehicle
+from ..slave_base import Slave
 
 
-class QuadraticDrifter(fmu_base.Slave):
+class QuadraticDrifter(Slave):
     author = "drifters project"
     description = "Drifter with quadratic drag dv/dt = -cq_over_m (v - fx)|v - fx|; dz/dt = fz + u"
 
@@ -16,8 +17,8 @@ class QuadraticDrifter(fmu_base.Slave):
         self.x, self.z, self.v = self.x0, min(max(self.z0, -self.H), 0.0), self.v0
 
     def advance(self, t, dt):
-        self.x, self.z, self.v = physics.quadratic_drag_step(
+        self.x, self.z, self.v = vehicle.quadratic_drag_step(
             self.x, self.z, self.v, self.fx, self.fz, self.u, dt, self.H, self.cq_over_m)
 
     def refresh(self):
-        self.a = physics.quadratic_drag_acceleration(self.v, self.fx, self.cq_over_m)
+        self.a = vehicle.quadratic_drag_acceleration(self.v, self.fx, self.cq_over_m)

@@ -1,8 +1,9 @@
 """Ocean flow probe FMU: a two-layer interfacial internal wave (the model behind (4))."""
-from drifters_two_layer_wave_core import fmu_base, physics  # bundled by `drifters build`
+from ..model import wave
+from ..slave_base import Slave
 
 
-class TwoLayerWave(fmu_base.Slave):
+class TwoLayerWave(Slave):
     author = "drifters project"
     description = "Two-layer interfacial internal wave, probed at (x, z); z up, surface 0, bottom -H"
 
@@ -18,6 +19,6 @@ class TwoLayerWave(fmu_base.Slave):
 
     def refresh(self):
         args = (self.x, self.z, self._time, self.H, self.a, self.z_u, self.k, self.omega, self.phi)
-        self.fx, self.fz = physics.flow_two_layer(*args)
+        self.fx, self.fz = wave.flow_two_layer(*args)
         (self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx, self.dfz_dz,
-         self.dfz_dt) = physics.flow_gradient_two_layer(*args)
+         self.dfz_dt) = wave.flow_gradient_two_layer(*args)

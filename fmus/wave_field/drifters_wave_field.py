@@ -1,8 +1,9 @@
 """Ocean flow probe FMU: the internal wave (1) sampled at one drifter's position."""
-from drifters_wave_field_core import fmu_base, physics  # bundled by `drifters build`
+from ..model import wave
+from ..slave_base import Slave
 
 
-class WaveField(fmu_base.Slave):
+class WaveField(Slave):
     author = "drifters project"
     description = "Mode-1 internal wave flowfield (1), probed at (x, z); z up, surface 0, bottom -H"
 
@@ -17,5 +18,5 @@ class WaveField(fmu_base.Slave):
 
     def refresh(self):
         (self.fx, self.fz, self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx, self.dfz_dz,
-         self.dfz_dt) = physics.flow_and_gradient_scalar(
+         self.dfz_dt) = wave.flow_and_gradient_scalar(
             self.x, self.z, self._time, self.H, self.alpha, self.k, self.omega, self.phi)

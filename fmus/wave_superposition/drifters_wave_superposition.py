@@ -1,10 +1,11 @@
 """Ocean flow probe FMU: up to four superposed mode-1 internal waves (1) (the paper's future work)."""
-from drifters_wave_superposition_core import fmu_base, physics  # bundled by `drifters build`
+from ..model import wave
+from ..slave_base import Slave
 
 WAVES = 4
 
 
-class WaveSuperposition(fmu_base.Slave):
+class WaveSuperposition(Slave):
     author = "drifters project"
     description = "Sum of up to 4 mode-1 internal waves (1), probed at (x, z); alpha_i = 0 switches wave i off"
 
@@ -27,6 +28,6 @@ class WaveSuperposition(fmu_base.Slave):
 
     def refresh(self):
         args = (self.x, self.z, self._time, self.H, self._waves)
-        self.fx, self.fz = physics.flow_superposition(*args)
+        self.fx, self.fz = wave.flow_superposition(*args)
         (self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx, self.dfz_dz,
-         self.dfz_dt) = physics.flow_gradient_superposition(*args)
+         self.dfz_dt) = wave.flow_gradient_superposition(*args)

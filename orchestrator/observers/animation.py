@@ -5,8 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import physics
-from ..autonomy import PHASES
+from fmus.model import wave
+from fmus.model.autonomy import PHASES
 from ..results import Results
 
 PHASE_COLORS = {-1: "black", 0: "tab:orange", 1: "tab:purple", 2: "tab:green", 3: "tab:blue",
@@ -45,7 +45,7 @@ def animate(results: Results, path: Path, frames: int = 60, fps: int = 8) -> Pat
 
     def draw(r):
         t = results.times[r]
-        fx, _ = physics.flow(X, Z, t, w.H, w.alpha, w.k, w.omega, w.phi)
+        fx, _ = wave.flow(X, Z, t, w.H, w.alpha, w.k, w.omega, w.phi)
         mesh.set_data(fx)
         dots.set_offsets(np.column_stack([x[r], z[r]]))
         dots.set_facecolors([PHASE_COLORS.get(int(p), "grey") if np.isfinite(p) else "grey"

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import physics
+from fmus.model import wave
 from ..results import Results
 
 
@@ -80,7 +80,7 @@ def flowfield(results: Results, path: Path, t: float = 0.0) -> Path:
     wavelength = 2 * np.pi / w.k
     lo, hi = min(xs) - 0.25 * wavelength, max(xs) + 0.25 * wavelength
     X, Z = np.meshgrid(np.linspace(lo, hi, 240), np.linspace(-w.H, 0, 120))
-    fx, fz = physics.flow(X, Z, t, w.H, w.alpha, w.k, w.omega, w.phi)
+    fx, fz = wave.flow(X, Z, t, w.H, w.alpha, w.k, w.omega, w.phi)
     fig, ax = plt.subplots(figsize=(7, 4.5))
     speed = np.hypot(fx, fz)
     mesh = ax.pcolormesh(X, Z, fx, cmap="RdBu_r", shading="auto")

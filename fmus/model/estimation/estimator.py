@@ -1,23 +1,6 @@
-"""Wave-parameter estimation by one depth-keeping drifter (Section IV, Lemma 4.2; ERRATA 2, 3, 6, 8)
-
-Convention (physics.py): z is height, surface 0, bottom -H, d = cos(pi z/H).  Derivations, signs
-and measured errors: docs/estimation.md.
-
-A drifter that holds a depth z moves with dx/dt = fx = A sin(theta), A = alpha pi/H cos(pi z/H),
-theta = k x - omega t + phi, so dtheta/dt = omega (r sin(theta) - 1) with the dimensionless
-r = k A / omega = k alpha pi cos(pi z/H) / (omega H) (ERRATA 3).  For |r| < 1 theta falls by 2 pi
-in T = 2 pi / (omega sqrt(1 - r^2)) and x gains dX = (omega T - 2 pi) / k; for |r| >= 1 the drifter
-is trapped at a fixed wave phase and never completes a period.
-
-One :class:`WaveEstimator` per drifter, fed one sample per communication step, holds two depths in
-turn, times one period at each from the zero crossings of the water velocity, solves the corrected
-Lemma 4.2 and refines it by a least-squares fit of (1) to every sample recorded at the held depths.
-It moves itself closer to mid-depth (smaller |r|) when no period completes, and ends in ``failed``
-with a reason when the wave cannot be measured.  Pure helpers: the depth-keeping law, the forward
-and inverse Lemma 4.2 formulas, the fit, the noise model and the consensus sums.
-
-Standard library, numpy and the sibling module ``physics`` only: this file is bundled into the
-controller FMU next to physics.py.
+"""Online wave estimator of one depth-keeping drifter (Section IV, Lemma 4.2; ERRATA 2,
+3, 6, 8): holds two depths, times periods from zero crossings, solves the
+corrected Lemma 4.2 and refines it by least squares (docs/estimation.md).
 """
 from __future__ import annotations
 
@@ -27,359 +10,36 @@ from collections import deque
 
 import numpy as np
 
-from . import physics
+from ..control import depth_from_d
+from .fit import default_weights, fit_wave, residuals
+from .lemma42 import TWO_PI, lemma42, lemma42_phase, period_and_drift
+from .smoothing import savgol_smooth
+from ..vehicle import DRAG, LAGRANGIAN, water_velocity_from_drag
+
 
 SETTLING = "settling"  #: moving to / settling at the current target depth
+
+
 DEPTH1 = "depth1"  #: recording at the first depth
+
+
 DEPTH2 = "depth2"  #: recording at the second depth
+
+
 CONVERGED = "converged"  #: ``estimate`` holds the wave parameters
+
+
 FAILED = "failed"  #: ``failure`` says why; ``estimate`` is None
+
+
 PARAMETERS = ("alpha", "k", "omega", "phi")
-TWO_PI = 2.0 * math.pi
+
+
 _EXACT = 1e-12  # residual fraction below which the samples are taken as noise free
+
+
 _CHUNK = 50  # samples between refreshes of the crossing detector's band and the stall statistics
 
-
-# --- small pure helpers -------------------------------------------------------------------------
-
-def depth_keeping_command(z, z_target, fz, gain, M):
-    """u = -fz + sat(-gain (z - z_target), M) [m/s]: cancel the wave's vertical velocity, then
-    close the depth error at rate ``gain`` [1/s] with the remaining rate bounded by M [m/s].
-
-    With dz/dt = fz + u the error obeys d(z - z_target)/dt = -gain (z - z_target) while unsaturated;
-    with Euler steps of dt (inputs held) it shrinks by (1 - gain dt) per step: 0 < gain dt < 2.
-    Floats or numpy arrays.
-    """
-    return -fz + physics.sat(-gain * (z - z_target), M)
-
-
-def wrap_angle(a):
-    """a wrapped to [-pi, pi) [rad]; floats or arrays."""
-    return (a + math.pi) % TWO_PI - math.pi
-
-
-def depth_ratio(H, alpha, k, omega, z):
-    """r = k alpha pi cos(pi z/H) / (omega H) (dimensionless, ERRATA 3): periodic iff |r| < 1."""
-    return k * alpha * math.pi * np.cos(math.pi * z / H) / (omega * H)
-
-
-def period_and_drift(H, alpha, k, omega, z):
-    """(r, T, dX) of a Lagrangian drifter held at depth z: the forward form of (6)-(7), corrected.
-
-    T = 2 pi / (omega sqrt(1 - r^2)) [s], dX = (2 pi / k)(1 / sqrt(1 - r^2) - 1) [m] per period;
-    T = inf and dX = nan where |r| >= 1 (trapped).  Scalars.
-    """
-    r = float(depth_ratio(H, alpha, k, omega, z))
-    if abs(r) >= 1.0:
-        return r, math.inf, math.nan
-    root = math.sqrt(1.0 - r * r)
-    return r, TWO_PI / (omega * root), TWO_PI / k * (1.0 / root - 1.0)
-
-
-def lemma42(H, z1, z2, T1, T2, dX1):
-    """Corrected Lemma 4.2: (alpha, k, omega) from the periods T1, T2 [s] held at z1, z2 [m] and the
-    displacement dX1 [m] over one period at z1.  Returns a dict; raises ValueError with the reason.
-
-    With c_i = cos(pi z_i/H) and K = k alpha pi / H, (6) reads (2 pi/T_i)^2 = omega^2 - K^2 c_i^2,
-    so K^2 = ((2 pi/T1)^2 - (2 pi/T2)^2) / (c2^2 - c1^2) and omega^2 = (2 pi/T1)^2 + K^2 c1^2;
-    (7) reads k dX1 = omega T1 - 2 pi.  alpha = |K| H / (|k| pi) > 0 (the sign of alpha is a shift
-    of phi by pi); omega > 0 by convention, and the sign of k (propagation) is the sign of dX1.
-    """
-    c1, c2 = math.cos(math.pi * z1 / H), math.cos(math.pi * z2 / H)
-    if abs(c1 * c1 - c2 * c2) < 1e-9:
-        raise ValueError(f"cos^2(pi z/H) equal at z1 = {z1:g} and z2 = {z2:g} m: "
-                         "the periods carry no K")
-    if not (T1 > 0.0 and T2 > 0.0 and math.isfinite(T1) and math.isfinite(T2)):
-        raise ValueError(f"periods must be positive and finite (T1 = {T1:g}, T2 = {T2:g} s)")
-    w1, w2 = TWO_PI / T1, TWO_PI / T2
-    K2 = (w1 * w1 - w2 * w2) / (c2 * c2 - c1 * c1)
-    if not K2 > 0.0:
-        raise ValueError(f"periods T1 = {T1:.6g} s, T2 = {T2:.6g} s are not ordered as (6) "
-                         "requires (the depth nearer mid-depth, smaller |cos(pi z/H)|, has the "
-                         "shorter period)")
-    omega = math.sqrt(w1 * w1 + K2 * c1 * c1)
-    lead = omega * T1 - TWO_PI  # > 0 whenever K2 > 0
-    if dX1 == 0.0 or not math.isfinite(dX1):
-        raise ValueError("no net displacement over the period at z1: k undetermined by (7)")
-    k = lead / dX1
-    alpha = math.sqrt(K2) * H / (abs(k) * math.pi)
-    return {"alpha": alpha, "k": k, "omega": omega}
-
-
-def lemma42_phase(H, alpha, k, omega, t, x, z, fx, fz):
-    """phi [rad] from samples (t, x, z, fx, fz) given alpha, k, omega: the last step of Lemma 4.2.
-
-    fx / (alpha pi/H cos(pi z/H)) = sin(theta) alone leaves theta or pi - theta (the arcsin
-    ambiguity); fz / (-alpha k sin(pi z/H)) = cos(theta) resolves it, so theta_n = atan2 of the two
-    and phi is the circular mean of theta_n - k x_n + omega t_n.
-    """
-    q = math.pi / H * np.asarray(z, float)
-    ax = alpha * math.pi / H * np.cos(q)
-    bz = -alpha * k * np.sin(q)
-    ax = np.where(np.abs(ax) < 1e-300, 1e-300, ax)
-    bz = np.where(np.abs(bz) < 1e-300, 1e-300, bz)
-    theta = np.arctan2(np.asarray(fx) / ax, np.asarray(fz) / bz)
-    psi = theta - k * np.asarray(x) + omega * np.asarray(t)
-    return float(np.angle(np.mean(np.exp(1j * psi))))
-
-
-# --- the least-squares refinement ---------------------------------------------------------------
-
-def _model(p, tc, xc, cq, sq, H, jacobian=True):
-    """The model (1) in the linear parametrisation p = (k, omega, P, Q), P + iQ = alpha e^(i phi'):
-
-    fx = (pi/H) c (P sin psi + Q cos psi), fz = -k s (P cos psi - Q sin psi), psi = k xc - omega tc
-    (c, s = cos, sin of pi z/H).  Returns fx, fz and, if asked, their Jacobians (N x 4 each).
-    """
-    k, om, P, Q = p
-    psi = k * xc - om * tc
-    S, C = np.sin(psi), np.cos(psi)
-    u = P * S + Q * C  # alpha sin(theta)
-    w = P * C - Q * S  # alpha cos(theta)
-    gx = (math.pi / H) * cq
-    ksq = k * sq
-    fx = gx * u
-    fz = -ksq * w
-    if not jacobian:
-        return fx, fz, None, None
-    jx = np.empty((tc.size, 4))
-    jz = np.empty((tc.size, 4))
-    gxw = gx * w
-    jx[:, 0] = gxw * xc
-    jx[:, 1] = -gxw * tc
-    jx[:, 2] = gx * S
-    jx[:, 3] = gx * C
-    ksqu = ksq * u
-    jz[:, 0] = ksqu * xc - sq * w
-    jz[:, 1] = -ksqu * tc
-    jz[:, 2] = -ksq * C
-    jz[:, 3] = ksq * S
-    return fx, fz, jx, jz
-
-
-def _linear_PQ(k, om, tc, xc, cq, sq, fx, fz, wx, wz, H):
-    """(P, Q) minimising the weighted residual for fixed (k, omega): the fit is linear in them."""
-    psi = k * xc - om * tc
-    S, C = np.sin(psi), np.cos(psi)
-    gx = wx * math.pi / H * cq
-    gz = wz * k * sq
-    a11 = np.dot(gx * S, gx * S) + np.dot(gz * C, gz * C)
-    a12 = np.dot(gx * S, gx * C) - np.dot(gz * C, gz * S)
-    a22 = np.dot(gx * C, gx * C) + np.dot(gz * S, gz * S)
-    b1 = np.dot(gx * S, wx * fx) - np.dot(gz * C, wz * fz)
-    b2 = np.dot(gx * C, wx * fx) + np.dot(gz * S, wz * fz)
-    det = a11 * a22 - a12 * a12
-    if not det > 0.0:
-        return 0.0, 0.0
-    return (a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
-
-
-def _lm(p, tc, xc, cq, sq, fx, fz, wx, wz, H, max_iter, step_tol=1e-13):
-    """Levenberg-Marquardt (Marquardt's diagonal scaling) on the weighted residuals.
-
-    Stops when the largest relative step falls below step_tol (k, omega relative to themselves,
-    P, Q to alpha) or no step lowers the cost.  Returns (p, cost, iterations).
-    """
-    p = np.array(p, float)
-
-    def residual_cost(q):
-        mx, mz, _, _ = _model(q, tc, xc, cq, sq, H, jacobian=False)
-        rx, rz = wx * (mx - fx), wz * (mz - fz)
-        return float(np.dot(rx, rx) + np.dot(rz, rz))
-
-    lam = 1e-3
-    cost = math.inf
-    it = 0
-    for it in range(1, max_iter + 1):
-        mx, mz, jx, jz = _model(p, tc, xc, cq, sq, H)
-        rx, rz = wx * (mx - fx), wz * (mz - fz)
-        cost = float(np.dot(rx, rx) + np.dot(rz, rz))
-        if wx != 1.0:
-            jx *= wx
-        if wz != 1.0:
-            jz *= wz
-        A = jx.T @ jx + jz.T @ jz
-        g = jx.T @ rx + jz.T @ rz
-        diag = np.diag(np.maximum(np.diag(A), 1e-300))
-        accepted = False
-        while lam < 1e12:
-            try:
-                step = np.linalg.solve(A + lam * diag, -g)
-            except np.linalg.LinAlgError:
-                lam *= 10.0
-                continue
-            trial = p + step
-            new_cost = residual_cost(trial)
-            if new_cost <= cost:
-                accepted = True
-                p, cost = trial, new_cost
-                lam = max(lam / 5.0, 1e-15)
-                break
-            lam *= 4.0
-        if not accepted:
-            break
-        amp = math.hypot(p[2], p[3])
-        scale = np.array([abs(p[0]), abs(p[1]), amp, amp]) + 1e-300
-        if np.max(np.abs(step) / scale) < step_tol:
-            break
-    return p, cost, it
-
-
-class _Problem:
-    """Centred, weighted samples of one fit (centring t and x conditions k, omega against phi)."""
-
-    def __init__(self, H, t, x, z, fx, fz, weights):
-        self.H = H
-        self.t0, self.x0 = float(np.mean(t)), float(np.mean(x))
-        self.tc, self.xc = t - self.t0, x - self.x0
-        q = math.pi / H * z
-        self.cq, self.sq = np.cos(q), np.sin(q)
-        self.fx, self.fz = fx, fz
-        self.wx, self.wz = weights
-        self.energy = float(np.dot(self.wx * fx, self.wx * fx) + np.dot(self.wz * fz, self.wz * fz))
-
-    def args(self, sub=slice(None)):
-        return (self.tc[sub], self.xc[sub], self.cq[sub], self.sq[sub], self.fx[sub], self.fz[sub],
-                self.wx, self.wz, self.H)
-
-    def result(self, p, cost, its):
-        k, om, P, Q = (float(v) for v in p)
-        if om < 0.0:  # (k, omega, P, Q) and (-k, -omega, -P, Q) give the same flow
-            k, om, P = -k, -om, -P
-        alpha = math.hypot(P, Q)
-        phi = wrap_angle(math.atan2(Q, P) - k * self.x0 + om * self.t0)
-        fraction = cost / self.energy if self.energy > 0 else math.inf
-        info = {"cost": cost, "residual_fraction": fraction, "iterations": its,
-                "samples": self.tc.size}
-        return {"alpha": alpha, "k": k, "omega": om, "phi": phi}, info
-
-    def internal(self, est):
-        """p = (k, omega, P, Q) of an estimate dict, in this problem's centred frame."""
-        k, om = est["k"], est["omega"]
-        ph = est["phi"] + k * self.x0 - om * self.t0
-        return np.array([k, om, est["alpha"] * math.cos(ph), est["alpha"] * math.sin(ph)])
-
-
-def default_weights(fx, fz):
-    """(wx, wz) = 1 / RMS of the measured fx and fz: each residual in its own signal's scale."""
-    rx, rz = math.sqrt(float(np.mean(fx * fx))), math.sqrt(float(np.mean(fz * fz)))
-    return (1.0 / rx if rx > 0 else 1.0, 1.0 / rz if rz > 0 else 1.0)
-
-
-def fit_wave(H, t, x, z, fx, fz, guesses, weights=None, max_iter=60, start=None, subset=2000):
-    """Least-squares fit of (1) to samples: fx_n, fz_n [m/s] measured at (t_n, x_n, z_n).
-
-    Minimises sum (wx (fx_model - fx_n))^2 + (wz (fz_model - fz_n))^2 over (k, omega, P, Q) with
-    P + iQ = alpha exp(i phi) (times a phase shift of the centred data), by Levenberg-Marquardt:
-    from each (k, omega) in ``guesses`` (P, Q from the exact linear sub-problem) on an evenly
-    thinned subset of about ``subset`` samples, then from the best of those (or from the estimate
-    dict ``start``) on all samples.  Default weights: ``default_weights``.
-    Returns ({alpha, k, omega, phi}, info) with info: cost, residual_fraction (cost over the
-    weighted data energy: 0 for a perfect fit, about 1 for pure noise), iterations.
-    omega > 0, alpha > 0.
-    """
-    t, x, z, fx, fz = (np.asarray(a, float) for a in (t, x, z, fx, fz))
-    prob = _Problem(H, t, x, z, fx, fz, default_weights(fx, fz) if weights is None else weights)
-    if start is not None:
-        p0 = prob.internal(start)
-    else:
-        stride = max(1, t.size // subset)
-        sub = prob.args(slice(None, None, stride))
-        p0, best_cost = None, math.inf
-        for k0, om0 in guesses:
-            if not (math.isfinite(k0) and math.isfinite(om0)) or k0 == 0.0 or om0 <= 0.0:
-                continue
-            P0, Q0 = _linear_PQ(k0, om0, *sub)
-            p, cost, _ = _lm((k0, om0, P0, Q0), *sub, max_iter=max_iter, step_tol=1e-8)
-            if cost < best_cost:
-                p0, best_cost = p, cost
-        if p0 is None:
-            raise ValueError("no usable initial guess for the fit")
-    return prob.result(*_lm(p0, *prob.args(), max_iter=max_iter))
-
-
-def residuals(H, t, x, z, fx, fz, est):
-    """(fx_model - fx, fz_model - fz) [m/s] of the wave ``est`` (dict alpha, k, omega, phi) at the
-    samples: physics.flow evaluated at (x_n, z_n, t_n)."""
-    mx, mz = physics.flow(np.asarray(x, float), np.asarray(z, float), np.asarray(t, float), H,
-                          est["alpha"], est["k"], est["omega"], est["phi"])
-    return mx - fx, mz - fz
-
-
-def savgol_smooth(y, half):
-    """Cubic Savitzky-Golay smoothing over 2 half + 1 samples: each sample replaced by the value at
-    its centre of the least-squares cubic through its window (exact for cubics, so a smooth track
-    keeps its shape while white noise shrinks by about sqrt(2.1 / (2 half + 1))).  The first and
-    last ``half`` samples take the cubic fitted to the first and last window."""
-    y = np.asarray(y, float)
-    m = int(half)
-    if m < 2 or y.size < 2 * m + 1:
-        return y.copy()
-    j = np.arange(-m, m + 1, dtype=float)
-    w = 3.0 * (3 * m * m + 3 * m - 1 - 5 * j * j) / ((2 * m + 1) * (4 * m * m + 4 * m - 3))
-    out = np.empty_like(y)
-    out[m:-m] = np.convolve(y, w, mode="valid")  # w is symmetric
-    for sl, at in ((slice(0, 2 * m + 1), slice(0, m)), (slice(-2 * m - 1, None), slice(-m, None))):
-        c = np.polyfit(j, y[sl], 3)
-        out[at] = np.polyval(c, j[:m] if at.start == 0 else j[-m:])
-    return out
-
-
-# --- noise model --------------------------------------------------------------------------------
-
-def signal_scales(H, alpha, k, omega):
-    """Scale of each measured signal for the true wave, the unit of the noise model [SI units].
-
-    v: alpha pi / H, the largest |fx| (surface and bottom);  fz: alpha |k|, the largest |fz|
-    (mid-depth);  a: omega alpha pi / H, the largest |dfx/dt| at a fixed point (the size of a
-    drifter's acceleration);  x: 1 / |k|, the distance over which the wave phase changes by 1 rad;
-    z: H / pi, the height over which pi z / H changes by 1 rad.  The flow depends on x and z only
-    through k x and pi z / H, so "noise of 1 % of the scale" means, for every signal alike, an error
-    of 1 % of the wave's amplitude (v, fz, a) or of 0.01 rad in its argument (x, z).  One scale per
-    signal for the whole water column (not the local amplitude at the drifter's depth), so the
-    noise is a property of the sensor, not of where the drifter is.
-    """
-    return {"x": 1.0 / abs(k), "z": H / math.pi, "v": alpha * math.pi / H,
-            "fz": alpha * abs(k), "a": omega * alpha * math.pi / H}
-
-
-def add_noise(rng, signals, level, scales):
-    """Measured signals: each signal named in ``scales`` plus level * scale * N(0, 1), independent
-    per sample and per signal (rng: numpy Generator); other signals (t) are returned unchanged.
-
-    signals: dict name -> float or array (x, z, v, a, fz, ...); level: e.g. 0.01 for 1 %;
-    scales: dict name -> scale, normally ``signal_scales`` of the true wave.
-    """
-    out = {}
-    for name, value in signals.items():
-        if name in scales and level:
-            noise = level * scales[name] * rng.standard_normal(np.shape(value))
-            out[name] = value + (float(noise) if np.ndim(value) == 0 else noise)
-        else:
-            out[name] = value
-    return out
-
-
-# --- consensus along the line graph -------------------------------------------------------------
-
-SUM_TERMS = ("n_est", "sum_alpha", "sum_k", "sum_omega", "sum_cos_phi", "sum_sin_phi")
-
-
-def estimate_terms(params):
-    """What one estimate (alpha, k, omega, phi) adds to the line's partial sums (``SUM_TERMS``):
-    a count, the three parameters, and phi as a unit vector (so the phase averages on the circle)."""
-    alpha, k, omega, phi = params
-    return (1.0, alpha, k, omega, math.cos(phi), math.sin(phi))
-
-
-def average_of_terms(total):
-    """The average estimate from summed ``estimate_terms``: the mean of alpha, k, omega, and the
-    direction of the mean unit vector for phi (in (-pi, pi]; the circular mean)."""
-    n, alpha, k, omega, c, s = total
-    return (alpha / n, k / n, omega / n, math.atan2(s, c))
-
-
-# --- the estimator ------------------------------------------------------------------------------
 
 class WaveEstimator:
     """Online estimator of (alpha, k, omega, phi) for one drifter, one sample per step.
@@ -396,7 +56,7 @@ class WaveEstimator:
     closer to mid-depth: cos(pi z/H) shrinks by ``trap_shrink`` (|r| shrinks with it), down to
     ``min_cos``.
 
-    H [m]; model physics.LAGRANGIAN or physics.DRAG; cd_over_m [1/s] (drag); z1, z2 [m] or None:
+    H [m]; model LAGRANGIAN or DRAG; cd_over_m [1/s] (drag); z1, z2 [m] or None:
     z1 defaults to cos(pi z1/H) = start_cos on the drifter's side of mid-depth (taken from its first
     z), z2 to cos(pi z2/H) = depth2_ratio cos(pi z1/H).  resolution [m/s]: velocities below it count
     as zero (sensor resolution); a wave whose |fx| and |fz| stay below it fails as too weak.
@@ -407,14 +67,14 @@ class WaveEstimator:
                  settle_time=10.0, max_wait=3000.0, stall_window=600.0, stall_blocks=6,
                  stall_tol=0.02, hysteresis=0.3, resolution=1e-6, max_residual=0.5,
                  period_tol=0.05, smooth=True):
-        if model not in (physics.LAGRANGIAN, physics.DRAG):
+        if model not in (LAGRANGIAN, DRAG):
             raise ValueError(f"unknown drifter model {model!r}")
-        if model == physics.DRAG and not cd_over_m > 0.0:
+        if model == DRAG and not cd_over_m > 0.0:
             raise ValueError("the drag model needs cd_over_m > 0")
         self.H = float(H)
         self.model = model
         self.cd_over_m = float(cd_over_m)
-        self._drag = model == physics.DRAG
+        self._drag = model == DRAG
         self._d1 = None if z1 is None else self._cos_of(z1, "z1")
         self._d2_fixed = z2 is not None
         self._d2 = None if z2 is None else self._cos_of(z2, "z2")
@@ -454,7 +114,7 @@ class WaveEstimator:
         return d
 
     def _z_of(self, d):
-        return float(physics.depth_from_d(d, self.H))
+        return float(depth_from_d(d, self.H))
 
     # -- public -----------------------------------------------------------------------------------
     def target_depth(self):
@@ -477,7 +137,7 @@ class WaveEstimator:
             self._d1 = side * self.start_cos
             self._z_target = self._z_of(self._d1)
             self.log.append((t, f"first depth z1 = {self._z_target:.4g} m"))
-        fx = physics.water_velocity_from_drag(v, a, self.cd_over_m) if self._drag else v
+        fx = water_velocity_from_drag(v, a, self.cd_over_m) if self._drag else v
         if status is SETTLING:
             # settled once the mean measured depth over each of two consecutive windows of
             # settle_time / 2 is within settle_tol of the target (means, so depth noise passes)

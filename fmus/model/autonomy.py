@@ -10,7 +10,7 @@ Everything a drifter learns about the others comes from its two line-graph neigh
 
 - consensus: the exact average of all estimates, in N - 1 steps: partial sums along the line,
   S_L_i = own_i + S_L_(i-1) and S_R_i = own_i + S_R_(i+1), so the average is
-  (S_L_(i-1) + own_i + S_R_(i+1)) / N (estimation.estimate_terms / average_of_terms: the phase is
+  (S_L_(i-1) + own_i + S_R_(i+1)) / N (consensus.estimate_terms / average_of_terms: the phase is
   averaged on the circle). They travel with the "everybody has an estimate" chain, so they are
   complete when it is (iterative Laplacian averaging needs ~N^2 steps on a line);
 - "everybody has an estimate" / "everybody is ready": two chains along the line, L_i = own_i and
@@ -24,14 +24,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from . import estimation, physics
+from . import consensus, control
+from .estimation import estimator
 
 ESTIMATE, CONSENSUS, RENDEZVOUS, SURFACE, DONE, FAILED = 0, 1, 2, 3, 4, -1
 PHASES = {ESTIMATE: "estimate", CONSENSUS: "consensus", RENDEZVOUS: "rendezvous",
           SURFACE: "surface", DONE: "done", FAILED: "failed"}
 NEVER = 1e300  # "no surfacing time yet"
-SUMS_L = tuple(f"{term}_L" for term in estimation.SUM_TERMS)  # partial sums from the left end
-SUMS_R = tuple(f"{term}_R" for term in estimation.SUM_TERMS)  # ... and from the right end
+SUMS_L = tuple(f"{term}_L" for term in consensus.SUM_TERMS)  # partial sums from the left end
+SUMS_R = tuple(f"{term}_R" for term in consensus.SUM_TERMS)  # ... and from the right end
 BROADCAST = ("alpha_hat", "k_hat", "omega_hat", "phi_hat", "has_estimate", "estimated_L",
              "estimated_R", "ready_L", "ready_R", "count_L", "count_R", "t_surface", "phase",
              *SUMS_L, *SUMS_R)
@@ -56,7 +57,7 @@ class Broadcast:
     count_R: float = 0.0
     t_surface: float = NEVER
     phase: float = ESTIMATE
-    n_est_L: float = 0.0  # SUMS_L: estimation.SUM_TERMS summed from the left end to here
+    n_est_L: float = 0.0  # SUMS_L: consensus.SUM_TERMS summed from the left end to here
     sum_alpha_L: float = 0.0
     sum_k_L: float = 0.0
     sum_omega_L: float = 0.0
@@ -112,7 +113,7 @@ class DrifterLogic:
         self.z_hold = None
         if s.estimate:
             self.phase = ESTIMATE
-            self.estimator = estimation.WaveEstimator(s.H, s.model, s.cd_over_m, s.z1, s.z2)
+            self.estimator = estimator.WaveEstimator(s.H, s.model, s.cd_over_m, s.z1, s.z2)
         else:
             self.phase = RENDEZVOUS
             self.params = tuple(s.wave)
@@ -126,7 +127,7 @@ class DrifterLogic:
         phase = self.phase
         if phase == RENDEZVOUS:
             alpha, k, omega, phi = self.params
-            return physics.controller_outputs_scalar(s.model, s.A, s.C, s.M, s.H, alpha, k, omega, phi,
+            return control.controller_outputs_scalar(s.model, s.A, s.C, s.M, s.H, alpha, k, omega, phi,
                                               s.cd_over_m, t, x, z, v, a, fz, xl, vl, al, xr, vr,
                                               ar, float(s.has_left), float(s.has_right))
         if phase == SURFACE:
@@ -136,7 +137,7 @@ class DrifterLogic:
         target = self.estimator.target_depth() if phase == ESTIMATE else self.z_hold
         if target is None:
             target = z
-        return estimation.depth_keeping_command(z, target, fz, s.keep_gain, s.M), 0.0, 0.0
+        return control.depth_keeping_command(z, target, fz, s.keep_gain, s.M), 0.0, 0.0
 
     # -- the decisions at the end of a step ----------------------------------------------------
     def advance(self, t, h, x, z, v, a, fz, xl, xr, left: Broadcast, right: Broadcast) -> None:
@@ -169,13 +170,13 @@ class DrifterLogic:
     def _estimate(self, t, x, z, v, a, fz) -> None:
         est = self.estimator
         est.observe(t, x, z, v, a, fz)
-        if est.status == estimation.CONVERGED:
+        if est.status == estimator.CONVERGED:
             e = est.estimate
             self.params = self.own_estimate = (e["alpha"], e["k"], e["omega"], e["phi"])
             self.z_hold = est.target_depth()
             self._publish_estimate()
             self._enter(CONSENSUS, t)
-        elif est.status == estimation.FAILED:
+        elif est.status == estimator.FAILED:
             self.failure = est.failure
             self._enter(FAILED, t)
 
@@ -184,7 +185,7 @@ class DrifterLogic:
         of them: take the average.  Nobody reads a drifter's sums before it has an estimate, and
         they are final once it leaves this phase, so no other phase updates them."""
         s, b = self.s, self.broadcast
-        own = estimation.estimate_terms(self.own_estimate)
+        own = consensus.estimate_terms(self.own_estimate)
         from_left = [getattr(left, k) if s.has_left else 0.0 for k in SUMS_L]
         from_right = [getattr(right, k) if s.has_right else 0.0 for k in SUMS_R]
         for names, other in ((SUMS_L, from_left), (SUMS_R, from_right)):
@@ -192,7 +193,7 @@ class DrifterLogic:
                 setattr(b, name, mine + theirs)
         if b.estimated_L and b.estimated_R:
             total = [o + l + r for o, l, r in zip(own, from_left, from_right)]
-            self.params = estimation.average_of_terms(total)
+            self.params = consensus.average_of_terms(total)
             self._publish_estimate()
             self._enter(RENDEZVOUS, t)
 

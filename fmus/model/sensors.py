@@ -1,0 +1,42 @@
+"""The sensor model: what a drifter measures of its own state, with seeded noise
+(docs/estimation.md).  Used alike by the controller FMU and the reference.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+
+def signal_scales(H, alpha, k, omega):
+    """Scale of each measured signal for the true wave, the unit of the noise model [SI units].
+
+    v: alpha pi / H, the largest |fx| (surface and bottom);  fz: alpha |k|, the largest |fz|
+    (mid-depth);  a: omega alpha pi / H, the largest |dfx/dt| at a fixed point (the size of a
+    drifter's acceleration);  x: 1 / |k|, the distance over which the wave phase changes by 1 rad;
+    z: H / pi, the height over which pi z / H changes by 1 rad.  The flow depends on x and z only
+    through k x and pi z / H, so "noise of 1 % of the scale" means, for every signal alike, an error
+    of 1 % of the wave's amplitude (v, fz, a) or of 0.01 rad in its argument (x, z).  One scale per
+    signal for the whole water column (not the local amplitude at the drifter's depth), so the
+    noise is a property of the sensor, not of where the drifter is.
+    """
+    return {"x": 1.0 / abs(k), "z": H / math.pi, "v": alpha * math.pi / H,
+            "fz": alpha * abs(k), "a": omega * alpha * math.pi / H}
+
+
+def add_noise(rng, signals, level, scales):
+    """Measured signals: each signal named in ``scales`` plus level * scale * N(0, 1), independent
+    per sample and per signal (rng: numpy Generator); other signals (t) are returned unchanged.
+
+    signals: dict name -> float or array (x, z, v, a, fz, ...); level: e.g. 0.01 for 1 %;
+    scales: dict name -> scale, normally ``signal_scales`` of the true wave.
+    """
+    out = {}
+    for name, value in signals.items():
+        if name in scales and level:
+            noise = level * scales[name] * rng.standard_normal(np.shape(value))
+            out[name] = value + (float(noise) if np.ndim(value) == 0 else noise)
+        else:
+            out[name] = value
+    return out

@@ -1,0 +1,1 @@
+"""The quadratic_drifter block's pythonfmu slave (its README.md is generated from the built FMU)."""

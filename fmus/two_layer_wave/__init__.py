@@ -1,0 +1,1 @@
+"""The two_layer_wave block's pythonfmu slave (its README.md is generated from the built FMU)."""

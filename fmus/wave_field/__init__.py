@@ -1,0 +1,1 @@
+"""The wave_field block's pythonfmu slave (its README.md is generated from the built FMU)."""
