@@ -1,18 +1,18 @@
-"""mission -> system graph -> master -> Results: the co-simulation data path in one function."""
+"""mission -> system graph -> master -> Results: the co-simulation, as a stepper of the run driver."""
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
 
 from . import build as fmu_build
 from . import system as system_mod
-from fmus.model.autonomy import DONE, FAILED
-from .master import Block, Fault, InterfaceError, Master
+from fmus.model.autonomy import FAILED
+from .master import Block, Master
 from .mission import Mission
 from .observers.recorder import Recorder
 from .results import Results
+from .run import drive
 
 
 def blocks_for(mission: Mission, fmus: dict[str, Path] | None = None) -> dict[str, Block]:
@@ -25,13 +25,44 @@ def blocks_for(mission: Mission, fmus: dict[str, Path] | None = None) -> dict[st
     return blocks
 
 
-def mission_over(phase: np.ndarray) -> str | None:
-    """Why the run should stop at this record: "done" (all surfaced) or "failed", else None."""
-    if np.any(phase == FAILED):
-        return "failed"
-    if phase.size and np.all(phase == DONE):
-        return "done"
-    return None
+class CosimStepper:
+    """The FMI master as the run driver's stepper (orchestrator/run.py)."""
+
+    def __init__(self, mission: Mission, blocks: dict[str, Block]):
+        self.mission = mission
+        self.master = Master(system_mod.build(mission), blocks)
+
+    @property
+    def t(self) -> float:
+        return self.master.t
+
+    @property
+    def steps_done(self) -> int:
+        return self.master.steps_done
+
+    def setup(self) -> None:
+        sim = self.mission.simulation
+        self.master.setup(0.0, sim.n_steps * sim.step)
+
+    def begin(self, step: float) -> None:
+        self.master.begin(step)
+
+    def sample(self, t: float, check: bool) -> None:
+        self.master.sample(t, check)
+
+    def values(self) -> dict:
+        return self.master.values()
+
+    def advance(self, t: float) -> None:
+        self.master.advance(t)
+
+    def failures(self) -> dict[int, str]:
+        phase = self.master.values()["phase"]
+        return {int(i): self.master.read_string(system_mod.names(int(i))[2], "failure")
+                for i in np.nonzero(phase == FAILED)[0]}
+
+    def close(self) -> None:
+        self.master.close()
 
 
 def simulate(mission: Mission, fmus: dict[str, Path] | None = None, progress=None,
@@ -39,50 +70,8 @@ def simulate(mission: Mission, fmus: dict[str, Path] | None = None, progress=Non
     """Co-simulate the mission on the FMUs; the run ends at stop_time, when every drifter has
     surfaced, or when an estimator fails (the error says which drifter and why).
 
-    Records go to ``recorder`` (default: all kept in memory); it is closed here however the run
+    Records go to ``recorder`` (default: all kept in memory); it is closed however the run
     ends, so its files hold every record made, also after a fault or a KeyboardInterrupt.
     """
-    system = system_mod.build(mission)
-    recorder = recorder or Recorder(mission, "co-simulation")
-    outcome = {}
-
-    def on_record(t, values):
-        recorder(t, values)
-        outcome["why"] = mission_over(values["phase"])
-        return outcome["why"]
-
-    sim = mission.simulation
-    master = Master(system, blocks_for(mission, fmus))
-    error, interrupted, started = "stopped by an unexpected error", False, time.perf_counter()
-    try:
-        try:
-            try:
-                master.setup(0.0, sim.n_steps * sim.step)
-            except InterfaceError:
-                recorder.discard()  # nothing ran: leave no empty trajectories file behind
-                raise
-            started = time.perf_counter()
-            master.run(sim.step, sim.n_steps, sim.record_every, on_record, progress)
-            error = (_estimation_failure(master, recorder) if outcome.get("why") == "failed"
-                     else None)
-        except Fault as exc:
-            error = str(exc)
-        except KeyboardInterrupt:
-            error, interrupted = f"interrupted by the user at t={master.t:g} s", True
-        finally:
-            wall = time.perf_counter() - started
-            master.close()
-    finally:
-        recorder.close(error, interrupted)
-    return recorder.results(wall_s=wall, fmu_steps=master.steps_done, error=error,
-                            interrupted=interrupted)
-
-
-def _estimation_failure(master: Master, recorder: Recorder) -> str:
-    phase = recorder.results().final["phase"]
-    lines = []
-    for i in np.nonzero(phase == FAILED)[0]:
-        reason = master.read_string(system_mod.names(int(i))[2], "failure") or "no reason given"
-        lines.append(f"drifter {i}: {reason}")
-    return (f"estimation failed at t={recorder.last_t:g} s, mission stopped before the "
-            f"rendezvous: " + "; ".join(lines))
+    return drive(mission, CosimStepper(mission, blocks_for(mission, fmus)),
+                 recorder or Recorder(mission, "co-simulation"), progress)

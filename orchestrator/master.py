@@ -6,26 +6,25 @@ makes one ctypes call per (instance, phase) with every argument prebuilt as a ct
 copies connected values with one numpy gather per ``set`` phase, and does no dict lookup or object
 creation.
 
-Each FMU file is extracted and its shared library loaded once, for all its instances: fmpy's
-``FMU2Slave.__init__`` would ``dlopen`` the library and rebuild its ~60 ctypes prototypes (with
-``inspect``) per instance; here the first instance of an FMU is made by fmpy and the others share
-its library handle and prototypes, and the library is closed once, when the run ends.  The hot
-loop calls the FMI functions through a ``ctypes.PyDLL`` view of the same handle, without
-``argtypes``: no per-argument conversion, and the GIL stays held (our slaves are Python, so the
-pythonfmu wrapper would take it straight back).
+Each FMU file is extracted and its shared library loaded once, for all its instances, and
+closed once when the run ends; the hot loop calls the FMI functions through a ``ctypes.PyDLL``
+view of the same handle, without ``argtypes``: no per-argument conversion, and the GIL stays held
+(our slaves are Python, so the pythonfmu wrapper would take it straight back).  Everything that
+needs fmpy's or pythonfmu's internals for that is in ``orchestrator/fmi.py``.
 """
 from __future__ import annotations
 
 import ctypes
-import functools
 import math
 import shutil
-import sys
 from dataclasses import dataclass, field
+from typing import NamedTuple
 from pathlib import Path
 
 import numpy as np
 
+from . import fmi
+from .lockstep import lockstep
 from .system import System
 
 OK_STATUSES = (0, 1)  # fmi2OK, fmi2Warning
@@ -47,65 +46,12 @@ class Fault(MasterError):
         self.instance, self.t = instance, t
 
 
-def _this_platform_only(member: str) -> bool:
-    """Extract filter: skip other platforms' binaries (never loaded here; a third of our FMUs)."""
-    from fmpy import platform
-
-    return not member.startswith("binaries/") or member.startswith(f"binaries/{platform}/")
-
-
-@functools.lru_cache(maxsize=None)
-def _slave_class():
-    """fmpy's FMU2Slave, minus the dlclose in freeInstance (the image closes the library once),
-    and with the ctypes prototypes of a library's FMI functions worked out once per process."""
-    from fmpy.fmi2 import FMU2Slave
-
-    prototypes = {}  # FMI function name -> (argtypes, restype, argnames), as fmpy sets them
-
-    class FMU2SharedSlave(FMU2Slave):  # fmpy picks the API prefix from a class name "FMU2..."
-        def _loadFunctions(self):
-            # fmpy derives each prototype from its Python wrapper's signature with inspect
-            # (~2 ms per library); the result is the same for every library, so copy it
-            if not prototypes:
-                super()._loadFunctions()
-                prototypes.update({name: (f.argtypes, f.restype, getattr(f, "argnames", None))
-                                   for name, f in self._functions.items()})
-                return
-            for name, (argtypes, restype, argnames) in prototypes.items():
-                f = getattr(self.dll, name)
-                f.argtypes, f.restype, f.argnames = argtypes, restype, argnames
-                self._functions[name] = f
-
-        def freeInstance(self):
-            self.fmi2FreeInstance(self.component)
-
-        @classmethod
-        def sharing(cls, first: "FMU2SharedSlave", instance_name: str) -> "FMU2SharedSlave":
-            """Another instance of first's FMU on first's library handle and ctypes functions."""
-            slave = cls.__new__(cls)
-            slave.__dict__.update(first.__dict__)
-            slave.instanceName, slave.component, slave.callbacks = instance_name, None, None
-            return slave
-
-    return FMU2SharedSlave
-
-
-def _release_python_state(dll) -> None:
-    """Work around pythonfmu 0.7's unload bug before its library is closed.
-
-    Its binary holds the interpreter state in a static shared_ptr that two unload handlers
-    release (the C++ static destructor, then onLibraryUnload -> finalizePythonInterpreter); the
-    second touches freed memory and, depending on the heap layout, aborts the process
-    (docs/foreign_fmus.md).  Calling the exported finalizePythonInterpreter first releases it
-    once and leaves both handlers nothing to do.  Through the CDLL, so the GIL is released while
-    its worker thread is joined.  FMUs not made by pythonfmu do not export it: nothing to do.
-    """
-    try:
-        finalize = dll.finalizePythonInterpreter
-    except AttributeError:
-        return
-    finalize.argtypes, finalize.restype = [], None
-    finalize()
+class CompiledPhase(NamedTuple):
+    """One phase of the schedule as ready-made ctypes calls (``Master._resolve``)."""
+    gather: tuple | None  #: (dst, src) slot indices that feed a set phase (buf[dst] = buf[src])
+    calls: tuple  #: (function, arguments), arguments all prebuilt ctypes objects
+    stepping: bool  #: a doStep phase (counts FMU steps)
+    who: tuple  #: (instance, FMI function name) of each call, for faults and manipulators
 
 
 @dataclass
@@ -132,8 +78,6 @@ class FMUImage:
 
     @classmethod
     def open(cls, role: str, block: Block) -> "FMUImage":
-        from fmpy import extract
-
         from . import contract
 
         md, problems = contract.examine(block.path, role, block.map, names=not block.built_here)
@@ -146,23 +90,20 @@ class FMUImage:
                 raise InterfaceError(f"{role} block {Path(block.path).name}: parameters.{name}: "
                                      f"the FMU has no parameter {name!r}")
         return cls(Path(block.path), role, md,
-                   extract(str(block.path), include=_this_platform_only), variables, block)
+                   fmi.extract(block.path), variables, block)
 
     def new_slave(self, name: str):
-        cls = _slave_class()
         if self.first is not None:
-            return cls.sharing(self.first, name)
-        md = self.model_description
-        self.first = cls(guid=md.guid, unzipDirectory=self.unzipdir,
-                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-        self.raw = ctypes.PyDLL(self.first.dll._name, handle=self.first.dll._handle)
+            return fmi.sharing(self.first, name)
+        self.first = fmi.first_slave(self.model_description, self.unzipdir, name)
+        self.raw = fmi.raw_library(self.first)
         return self.first
 
     def close(self) -> None:
         """Close the library once (unless an instance failed: it was never freed) and the folder."""
         if self.first is not None and not any(i.failed for i in self.instances):
             try:
-                _release_python_state(self.first.dll)
+                fmi.release_python_state(self.first)
                 self.first.freeLibrary()
             except Exception:
                 pass
@@ -207,18 +148,13 @@ class Master:
     def setup(self, start_time: float, stop_time: float) -> None:
         for role, block in self.blocks.items():
             self.images[role] = FMUImage.open(role, block)
-        path_before = list(sys.path)
-        try:
+        with fmi.folded_sys_path():
             for inst in self.system.instances:
                 self.instances[inst.name] = _Instance(inst.name, self.images[inst.role])
             for inst in self.system.instances:
                 live = self.instances[inst.name]
                 live.instantiate()
                 self._initialise(live, self._parameters(inst, live.image), start_time, stop_time)
-        finally:
-            # pythonfmu prepends its resources folder at every instantiation: keep one of each
-            added = [p for p in dict.fromkeys(sys.path) if p not in path_before]
-            sys.path[:] = added + path_before
         self._resolve()
 
     @staticmethod
@@ -259,7 +195,7 @@ class Master:
         Optional contract variables the FMU lacks are left out: their calls shrink, their
         connections vanish (the input keeps its start value) and their records read NaN; outputs
         that no connection and no record reads are not fetched.
-        A compiled phase is ``(gather, calls, stepping, who)``: ``gather`` is the ``(dst, src)``
+        A ``CompiledPhase`` is ``(gather, calls, stepping, who)``: ``gather`` is the ``(dst, src)``
         index pair that feeds a ``set`` phase its connected values (``buf[dst] = buf[src]``, None
         when no call of the phase needs it: a set whose inputs are one contiguous run of another
         instance's outputs points straight at those, like the ocean's x, z at the vehicle's
@@ -348,30 +284,51 @@ class Master:
                 entries.append((fn, (live.component, vrs, ctypes.c_size_t(len(var_names)), ptr)))
                 who.append((live, "fmi2SetReal" if kind == "set" else "fmi2GetReal"))
             gather = (np.array(dst, dtype=np.intp), np.array(src, dtype=np.intp)) if dst else None
-            compiled.append((gather, tuple(entries), kind == "step", tuple(who)))
+            compiled.append(CompiledPhase(gather, tuple(entries), kind == "step", tuple(who)))
         n_pro = len(self.system.prologue)
         self._prologue, self._schedule = compiled[:n_pro], compiled[n_pro:]
+        self._split()
         self._clocks = [c for c in (self._clock(live) for live in self.instances.values()) if c]
 
     @staticmethod
     def _clock(live: _Instance):
         """(instance, reader) of fmi2LastSuccessfulTime, or None where the FMU does not report it."""
-        from fmpy.fmi2 import fmi2LastSuccessfulTime
-
-        fn = live.slave._functions.get("fmi2GetRealStatus")
-        if fn is None:
-            return None
-        value = ctypes.c_double()
-        ref = ctypes.byref(value)
-        if fn(live.slave.component, fmi2LastSuccessfulTime, ref) != 0:
-            return None
-        return live, lambda: (fn(live.slave.component, fmi2LastSuccessfulTime, ref), value.value)
+        read = fmi.time_reader(live.slave)
+        return None if read is None else (live, read)
 
     @staticmethod
     def _value_reference(live, variables, name) -> int:
         if name not in variables:
             raise InterfaceError(f"{live.name} ({live.image.path.name}): no variable {name!r}")
         return variables[name].valueReference
+
+    def _split(self) -> None:
+        """The schedule up to the record point (``sample``) and after it (``advance``)."""
+        cut = self.system.record_after + 1
+        self._before, self._after = self._schedule[:cut], self._schedule[cut:]
+
+    def manipulate(self, instance: str, call: str, manipulator) -> int:
+        """Route every ``call`` ("fmi2SetReal", "fmi2GetReal" or "doStep") of ``instance`` through
+        ``manipulator(call, t)``, where ``call()`` makes the real call and returns its status and
+        t is the communication point: the manipulator may change what happens (fault injection,
+        scenarios) by returning another status, raising, or calling through.  After ``setup``;
+        returns how many compiled calls it wraps (KeyError if none).
+        """
+        clock, wrapped = self._t, 0
+        for phases in (self._prologue, self._schedule):
+            for i, phase in enumerate(phases):
+                calls = list(phase.calls)
+                for k, (live, what) in enumerate(phase.who):
+                    if live.name == instance and what == call:
+                        fn, args = calls[k]
+                        calls[k] = (lambda *a, fn=fn: manipulator(lambda: fn(*a), clock.value),
+                                    args)
+                        wrapped += 1
+                phases[i] = phase._replace(calls=tuple(calls))
+        if not wrapped:
+            raise KeyError(f"no {call} of {instance} in the schedule")
+        self._split()
+        return wrapped
 
     # -- running ---------------------------------------------------------------------------------
     def _fault(self, live: _Instance, what: str, status: int, t: float) -> Fault:
@@ -428,37 +385,38 @@ class Master:
                 raise Fault(f"{live.name}: reports time {reported:g} s after stepping to t={t:g} s "
                             f"(time does not advance)", live.name, t)
 
+    def begin(self, step: float) -> None:
+        """Before the first step: the step size, and the outputs read before their first get."""
+        self._h.value = step
+        self._t.value = 0.0
+        self._run_phases(self._prologue, 0.0)
+
+    def sample(self, t: float, check_clocks: bool = False) -> None:
+        """Every signal at communication point t (the schedule up to the record point)."""
+        self.t = t
+        self._t.value = t
+        self._run_phases(self._before, t)
+        self._check_finite(t)  # every step: the first bad output in call order is where a fault started
+        if check_clocks:
+            self._check_clocks(t)
+
+    def values(self) -> dict[str, np.ndarray]:
+        """The recorded signals at the sampled point, per drifter (copies)."""
+        buf = self.buffer
+        return {sig: buf[idx] for sig, idx in self.record_slots.items()}
+
+    def advance(self, t: float) -> None:
+        """From t to t + h: the rest of the schedule (set u, doStep, ...)."""
+        self._run_phases(self._after, t)
+
     def run(self, step: float, n_steps: int, record_every: int, on_record, on_progress=None):
         """Step n_steps times; call on_record(t, values-by-signal) every record_every steps.
 
         A truthy return from on_record ends the run there (returns that time; None otherwise).
         Raises Fault on a failed call or a non-finite value; everything recorded before stays.
         """
-        tc = self._t
-        self._h.value = step
-        tc.value = 0.0
-        self._run_phases(self._prologue, 0.0)
-        before = self._schedule[: self.system.record_after + 1]
-        after = self._schedule[self.system.record_after + 1:]
-        record = self.record_slots
-        buf = self.buffer
-        run_phases, check = self._run_phases, self._check_finite
-        for n in range(n_steps + 1):
-            t = n * step
-            self.t = t
-            tc.value = t
-            run_phases(before, t)
-            check(t)  # every step: the first bad output in call order is where a fault started
-            if n % record_every == 0 or n == n_steps:
-                if n:
-                    self._check_clocks(t)
-                if on_record(t, {sig: buf[idx] for sig, idx in record.items()}):
-                    return t  # the observer asked to stop (mission over or failed)
-            if n == n_steps:
-                break
-            run_phases(after, t)
-            if on_progress is not None:
-                on_progress(n + 1)
+        self.begin(step)
+        return lockstep(self, step, n_steps, record_every, on_record, on_progress)
 
     def read_string(self, instance: str, name: str) -> str:
         """A String variable of a healthy instance (diagnostics, off the hot path)."""

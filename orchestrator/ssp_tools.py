@@ -29,6 +29,8 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
+from . import fmi
+
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 
 
@@ -86,15 +88,12 @@ def run_fmpy(ssp_path: str | Path, step: float, stop_time: float) -> ToolRun:
     from fmpy.ssp.simulation import simulate_ssp
 
     ssd, params = typed_parameters(ssp_path)
-    path_before = list(sys.path)
-    try:
+    with fmi.folded_sys_path(keep_added=False):
         # step_size * n == stop_time up to rounding: stop half a step early so that fmpy's
         # `while time < stop_time: time += step_size` makes exactly n steps
         n = int(round(stop_time / step))
         rows = simulate_ssp(str(ssp_path), start_time=0.0, stop_time=(n - 0.5) * step,
                             step_size=step, parameter_set=params)
-    finally:
-        sys.path[:] = path_before  # pythonfmu prepends each instance's resources folder
     last = rows[-1]
     vehicles = _vehicles(c.name for c in ssd.system.elements)
     # a row holds the step's start time and the connector values after its doStep
@@ -147,8 +146,7 @@ def run_ecos(ssp_path: str | Path, step: float, stop_time: float,
     """
     ecospy = load_ecospy()
     ecospy.EcosLib.set_log_level(log_level)
-    path_before = list(sys.path)
-    with unpacked(ssp_path) as folder:
+    with unpacked(ssp_path) as folder, fmi.folded_sys_path(keep_added=False):
         root = ET.parse(Path(folder) / "SystemStructure.ssd").getroot()
         vehicles = _vehicles(c.get("name") for c in root.iter(f"{{{SSD_NS}}}Component"))
         sim = ecospy.EcosSimulation(step_size=step, ssp_path=folder)
@@ -156,7 +154,6 @@ def run_ecos(ssp_path: str | Path, step: float, stop_time: float,
             return _run_ecos(ecospy, sim, vehicles, step, stop_time, parameter_set)
         finally:
             sim.free()
-            sys.path[:] = path_before
 
 
 def _run_ecos(ecospy, sim, vehicles, step, stop_time, parameter_set) -> ToolRun:

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 
 from fmus.model import autonomy, sensors, wave
+from fmus.model.settings import Settings
 from .mission import Mission
 
 OCEAN, VEHICLE, CONTROLLER = "wave_field", "drifter", "controller"
@@ -61,15 +62,26 @@ def names(i: int) -> tuple[str, str, str]:
     return f"ocean{i}", f"vehicle{i}", f"ctrl{i}"
 
 
+def controller_settings(mission: Mission, position: int, index: int) -> Settings:
+    """The Settings of drifter ``index``, at ``position`` along the line (0 = smallest initial x):
+    the one mapping from a mission to a controller, for the FMU and the reference alike."""
+    w, c, d, plan = mission.wave, mission.controller, mission.drifter, mission.plan
+    # the truth sizes the simulated sensor noise only (docs/estimation.md)
+    scales = sensors.signal_scales(w.H, w.alpha, w.k, w.omega)
+    return Settings(model=d.model_id, H=w.H, cd_over_m=d.cd_over_m, A=c.A, C=c.C, M=c.M,
+                    has_left=position > 0, has_right=position < len(mission.drifters) - 1,
+                    tolerance=mission.simulation.tolerance, dwell_time=plan.dwell_time,
+                    estimate=plan.estimate, surface=plan.surface, alpha=w.alpha, k=w.k,
+                    omega=w.omega, phi=w.phi, z1=plan.z1, z2=plan.z2, noise=plan.noise,
+                    seed=plan.seed * 100003 + index,
+                    scales=tuple(scales[name] for name in sensors.SIGNALS))
+
+
 def build(mission: Mission) -> System:
     """Instances and wiring for the mission's drifters, neighbours along the initial-x line."""
-    w, dm, c = mission.wave, mission.drifter, mission.controller
+    w, dm = mission.wave, mission.drifter
     order = mission.order
     n = len(order)
-    plan = mission.plan
-    # the truth sizes the simulated sensor noise only (docs/estimation.md)
-    scales = {f"scale_{k}": v for k, v in
-              sensors.signal_scales(w.H, w.alpha, w.k, w.omega).items()}
     flow = ("fx", "fz", *(wave.GRADIENT if mission.simulation.coupling == "extrapolated" else ()))
     instances, connections = [], []
     for pos, i in enumerate(order):
@@ -79,13 +91,7 @@ def build(mission: Mission) -> System:
             Instance(ocean, OCEAN, dict(H=w.H, alpha=w.alpha, k=w.k, omega=w.omega, phi=w.phi)),
             Instance(vehicle, VEHICLE, dict(model=dm.model_id, cd_over_m=dm.cd_over_m, H=w.H,
                                            x0=start.x, z0=start.z, v0=start.v)),
-            Instance(ctrl, CONTROLLER, dict(
-                model=dm.model_id, A=c.A, C=c.C, M=c.M, H=w.H, alpha=w.alpha, k=w.k,
-                omega=w.omega, phi=w.phi, cd_over_m=dm.cd_over_m, has_left=pos > 0,
-                has_right=pos < n - 1, estimate=plan.estimate, surface=plan.surface,
-                tolerance=mission.simulation.tolerance, dwell_time=plan.dwell_time,
-                z1=plan.z1 or 0.0, z2=plan.z2 or 0.0, noise=plan.noise,
-                seed=plan.seed * 100003 + i, **scales)),
+            Instance(ctrl, CONTROLLER, controller_settings(mission, pos, i).to_parameters()),
         ]
         wire = lambda s, d: connections.append(Connection(s, d))  # noqa: E731
         wire((vehicle, "x"), (ocean, "x"))

@@ -44,15 +44,11 @@ def test_a_failing_call_faults_keeps_the_records_and_is_never_called_again(fmus)
     rows = []
     try:
         master.setup(0.0, 4.0)
-        # swap the third controller's set (phase 5) for one that fails at t = 1 s
-        gather, calls, stepping, who = master._schedule[4]
-        fn, args = calls[2]
-        target = who[2][0]
-
-        def fails_late(*a):
-            return 3 if master._t.value >= 1.0 else fn(*a)
-
-        master._schedule[4] = (gather, calls[:2] + ((fails_late, args),) + calls[3:], stepping, who)
+        # the third controller's set fails from t = 1 s on
+        target = master.instances[s.instances[8].name]
+        assert target.name.startswith("ctrl")
+        master.manipulate(target.name, "fmi2SetReal",
+                          lambda call, t: 3 if t >= 1.0 else call())
         with pytest.raises(Fault) as info:
             master.run(0.1, 40, 5, lambda t, v: rows.append(t))
         assert info.value.instance == target.name and info.value.t == pytest.approx(1.0)
@@ -68,17 +64,15 @@ def test_an_exception_from_a_call_is_a_fault(fmus):
     master = Master(s, fmus)
     try:
         master.setup(0.0, 2.0)
-        gather, calls, stepping, who = master._schedule[7]  # vehicles' doStep
-        assert stepping
+        second = [i.name for i in s.instances if i.role == "drifter"][1]
 
-        def raises(*a):
+        def raises(call, t):
             raise RuntimeError("boom")
 
-        master._schedule[7] = (gather, calls[:1] + ((raises, calls[1][1]),) + calls[2:],
-                               stepping, who)
+        master.manipulate(second, "doStep", raises)
         with pytest.raises(Fault, match="doStep failed at t=0 s: boom"):
             master.run(0.1, 20, 5, lambda t, v: None)
-        assert who[1][0].failed and master.steps_done == 1
+        assert master.instances[second].failed and master.steps_done == 1
     finally:
         master.close()
 

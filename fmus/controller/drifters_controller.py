@@ -2,10 +2,10 @@
 
 The mission logic is orchestrator/autonomy.py (bundled); this class only binds FMI variables to it.
 """
-import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Variability, String
 
-from ..model import autonomy, sensors, vehicle
+from ..model import autonomy
+from ..model.settings import PARAMETERS, Settings
 from ..slave_base import Slave
 
 OWN = (("x", "own position", "m"), ("z", "own height (surface 0, bottom -H)", "m"),
@@ -23,29 +23,8 @@ class Controller(Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        p = self.parameter
-        p("model", vehicle.LAGRANGIAN, "0 = Lagrangian (3), law (9); 1 = drag (2), law (14)", kind="integer")
-        p("A", 0.3, "magnitude of the virtual law, < 1/(1 + epsilon)", "1")
-        p("C", 0.2, "depth-law convergence rate", "1/s")
-        p("M", 10.0, "bound on the depth-rate command after cancelling fz", "m/s")
-        p("H", 100.0, "water depth (known to the drifter)", "m")
-        p("cd_over_m", 0.0, "own drag parameter over mass (drag model)", "1/s")
-        p("has_left", True, "a left neighbour exists (smaller initial x)", kind="boolean")
-        p("has_right", True, "a right neighbour exists (larger initial x)", kind="boolean")
-        p("estimate", True, "estimate the wave first (false: use alpha, k, omega, phi below)", kind="boolean")
-        p("surface", True, "surface with the others once met", kind="boolean")
-        p("alpha", 10.0, "wave ordering parameter, used when estimate is false", "m2/s")
-        p("k", 0.12566370614359174, "wavenumber, used when estimate is false", "rad/m")
-        p("omega", 0.12566370614359174, "wave frequency, used when estimate is false", "rad/s")
-        p("phi", 0.0, "wave initial phase, used when estimate is false", "rad")
-        p("tolerance", 0.05, "distance to each neighbour that counts as met", "m")
-        p("dwell_time", 60.0, "time met before the drifter is ready to surface", "s")
-        p("z1", 0.0, "first estimation depth (0: the estimator chooses)", "m")
-        p("z2", 0.0, "second estimation depth (0: the estimator chooses)", "m")
-        p("noise", 0.0, "simulated sensor noise on the estimator's samples, fraction of each scale", "1")
-        p("seed", 0, "seed of the simulated sensor noise", kind="integer")
-        for name in ("x", "z", "v", "fz", "a"):
-            p(f"scale_{name}", 1.0, f"scale of the {name} signal for the noise model (docs/estimation.md)")
+        for p in PARAMETERS:  # the Settings' one encoding (fmus/model/settings.py)
+            self.parameter(p.name, p.default(), p.description, p.unit, kind=p.kind)
         for name, description, unit in OWN:
             self.input(name, -50.0 if name == "z" else 0.0, description, unit)
         for side in ("left", "right"):
@@ -70,15 +49,7 @@ class Controller(Slave):
         self.start()
 
     def start(self):
-        z1, z2 = (None if z == 0.0 else z for z in (self.z1, self.z2))
-        self.logic = autonomy.DrifterLogic(autonomy.Settings(
-            model=self.model, H=self.H, cd_over_m=self.cd_over_m, A=self.A, C=self.C, M=self.M,
-            has_left=bool(self.has_left), has_right=bool(self.has_right),
-            tolerance=self.tolerance, dwell_time=self.dwell_time, estimate=bool(self.estimate),
-            surface=bool(self.surface), wave=(self.alpha, self.k, self.omega, self.phi),
-            z1=z1, z2=z2))
-        self._rng = np.random.default_rng(self.seed) if self.noise > 0 else None
-        self._scales = {n: getattr(self, f"scale_{n}") for n in ("x", "z", "v", "fz", "a")}
+        self.logic = autonomy.DrifterLogic(Settings.from_parameters(self))
         self._publish()
 
     def _neighbour(self, side, names):
@@ -88,10 +59,7 @@ class Controller(Slave):
         return b
 
     def advance(self, t, dt):
-        s = dict(x=self.x, z=self.z, v=self.v, a=self.a, fz=self.fz)
-        if self._rng is not None and self.logic.phase == autonomy.ESTIMATE:
-            s = sensors.add_noise(self._rng, s, self.noise, self._scales)
-        self.logic.advance(t, dt, s["x"], s["z"], s["v"], s["a"], s["fz"], self.x_left, self.x_right,
+        self.logic.advance(t, dt, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.x_right,
                            self._neighbour("left", autonomy.FROM_LEFT),
                            self._neighbour("right", autonomy.FROM_RIGHT))
         self._publish()

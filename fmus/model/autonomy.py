@@ -24,8 +24,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from . import consensus, control
+from . import consensus, control, sensors
 from .estimation import estimator
+from .settings import Settings
 
 ESTIMATE, CONSENSUS, RENDEZVOUS, SURFACE, DONE, FAILED = 0, 1, 2, 3, 4, -1
 PHASES = {ESTIMATE: "estimate", CONSENSUS: "consensus", RENDEZVOUS: "rendezvous",
@@ -71,26 +72,6 @@ class Broadcast:
     sum_sin_phi_R: float = 0.0
 
 
-@dataclass
-class Settings:
-    model: int
-    H: float
-    cd_over_m: float
-    A: float
-    C: float
-    M: float
-    has_left: bool
-    has_right: bool
-    tolerance: float = 0.05  #: local disagreement [m] that counts as met
-    dwell_time: float = 60.0  #: how long it must stay met before the drifter is ready [s]
-    estimate: bool = True  #: False: the wave is given (``wave``), start in rendezvous
-    surface: bool = True  #: False: rendezvous until the end
-    wave: tuple = (0.0, 0.0, 0.0, 0.0)  #: (alpha, k, omega, phi), used when estimate is False
-    keep_gain: float = 0.5  #: depth keeping: dz/dt = -keep_gain (z - z_target) [1/s]
-    z1: float | None = None  #: estimation depths [m] (None: the estimator chooses)
-    z2: float | None = None
-
-
 def chain(own: bool, from_left: float, from_right: float, has_left: bool, has_right: bool):
     """(L, R): own and everything to the left / right true (missing neighbours count as true)."""
     left = own and (not has_left or from_left > 0.5)
@@ -111,6 +92,7 @@ class DrifterLogic:
         self.estimator = None
         self.met_since = None
         self.z_hold = None
+        self.sensors = sensors.Sensors(s.noise, s.seed, dict(zip(sensors.SIGNALS, s.scales)))
         if s.estimate:
             self.phase = ESTIMATE
             self.estimator = estimator.WaveEstimator(s.H, s.model, s.cd_over_m, s.z1, s.z2)
@@ -148,8 +130,8 @@ class DrifterLogic:
         n = int(round(b.count_L + b.count_R)) + 1
         b.estimated_L, b.estimated_R = chain(self.phase >= CONSENSUS, left.estimated_L,
                                              right.estimated_R, s.has_left, s.has_right)
-        if self.phase == ESTIMATE:
-            self._estimate(t, x, z, v, a, fz)
+        if self.phase == ESTIMATE:  # the estimator's samples come through the sensor model
+            self._estimate(t, *self.sensors.measure(x, z, v, a, fz))
         elif self.phase == CONSENSUS:
             self._consensus(t, left, right)
         elif self.phase == RENDEZVOUS:
@@ -216,14 +198,3 @@ class DrifterLogic:
                           right.t_surface if s.has_right else NEVER)
         if t + h >= b.t_surface - 1e-9 * max(1.0, abs(t)):
             self._enter(SURFACE, t + h)
-
-
-def settings_for(mission, position: int, n: int) -> Settings:
-    """The Settings of the drifter at ``position`` along the line (0 = smallest initial x)."""
-    w, c, d, m, sim = mission.wave, mission.controller, mission.drifter, mission.plan, \
-        mission.simulation
-    return Settings(model=d.model_id, H=w.H, cd_over_m=d.cd_over_m, A=c.A, C=c.C, M=c.M,
-                    has_left=position > 0, has_right=position < n - 1,
-                    tolerance=sim.tolerance, dwell_time=m.dwell_time, estimate=m.estimate,
-                    surface=m.surface, wave=(w.alpha, w.k, w.omega, w.phi),
-                    z1=m.z1, z2=m.z2)

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+SIGNALS = ("x", "z", "v", "a", "fz")  #: what a drifter senses of itself, in the order noise is drawn
 
 
 def signal_scales(H, alpha, k, omega):
@@ -40,3 +41,24 @@ def add_noise(rng, signals, level, scales):
         else:
             out[name] = value
     return out
+
+
+class Sensors:
+    """One drifter's own sensors as its estimator sees them: each sample of ``SIGNALS`` plus
+    ``noise`` * scale * N(0, 1), drawn from a generator seeded once (noise 0: exact values).
+
+    The controller FMU and the monolithic reference both build it from the drifter's Settings,
+    so with the same seed they draw the same noise.
+    """
+
+    def __init__(self, noise: float, seed: int, scales: dict):
+        self.noise = float(noise)
+        self.scales = dict(scales)
+        self._rng = np.random.default_rng(seed) if self.noise > 0 else None
+
+    def measure(self, x, z, v, a, fz):
+        """(x, z, v, a, fz) as measured."""
+        if self._rng is None:
+            return x, z, v, a, fz
+        m = add_noise(self._rng, dict(x=x, z=z, v=v, a=a, fz=fz), self.noise, self.scales)
+        return m["x"], m["z"], m["v"], m["a"], m["fz"]

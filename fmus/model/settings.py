@@ -1,0 +1,119 @@
+"""What one drifter's controller is told before t = 0, and its one encoding as FMU parameters.
+
+``Settings`` is the only description of a controller's configuration: the master side builds it
+from a mission (``orchestrator.system.controller_settings``), the controller FMU declares its
+parameters from ``PARAMETERS`` and decodes them back with ``Settings.from_parameters``, and the
+monolithic reference hands the same object to the same ``DrifterLogic``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from .sensors import SIGNALS as SENSED
+from .vehicle import LAGRANGIAN
+
+NO_DEPTH = 0.0  #: FMU encoding of "the estimator chooses the depth" (z = 0 is the surface)
+
+
+@dataclass(frozen=True)
+class Settings:
+    model: int = LAGRANGIAN  #: vehicle.LAGRANGIAN (law (9)) or vehicle.DRAG (law (14))
+    H: float = 100.0  #: water depth [m]
+    cd_over_m: float = 0.0  #: own drag parameter over mass [1/s] (drag model)
+    A: float = 0.3  #: magnitude of the virtual law, < 1/(1 + epsilon)
+    C: float = 0.2  #: depth-law convergence rate [1/s]
+    M: float = 10.0  #: bound on the depth-rate command after cancelling fz [m/s]
+    has_left: bool = True  #: a left neighbour exists (smaller initial x)
+    has_right: bool = True  #: a right neighbour exists (larger initial x)
+    tolerance: float = 0.05  #: local disagreement [m] that counts as met
+    dwell_time: float = 60.0  #: how long it must stay met before the drifter is ready [s]
+    estimate: bool = True  #: False: the wave is given (alpha, k, omega, phi), start in rendezvous
+    surface: bool = True  #: False: rendezvous until the end
+    alpha: float = 10.0  #: the given wave (used when estimate is False) [m2/s]
+    k: float = 2 * math.pi / 50  #: [rad/m]
+    omega: float = 2 * math.pi / 50  #: [rad/s]
+    phi: float = 0.0  #: [rad]
+    z1: float | None = None  #: estimation depths [m] (None: the estimator chooses)
+    z2: float | None = None
+    noise: float = 0.0  #: sensor noise on the estimator's samples, a fraction of each scale
+    seed: int = 0  #: seed of the sensor noise
+    #: scale of each sensed signal (x, z, v, fz, a) for the noise model, sensors.signal_scales
+    scales: tuple = (1.0,) * len(SENSED)
+    keep_gain: float = 0.5  #: depth keeping: dz/dt = -keep_gain (z - z_target) [1/s] (not a parameter)
+
+    @property
+    def wave(self) -> tuple:
+        return self.alpha, self.k, self.omega, self.phi
+
+    def to_parameters(self) -> dict:
+        """FMU parameter name -> value (the controller's start values)."""
+        out = {}
+        for p in PARAMETERS:
+            out[p.name] = p.encode(self)
+        return out
+
+    @classmethod
+    def from_parameters(cls, values) -> "Settings":
+        """The Settings encoded in ``values`` (a mapping, or an object with the parameters as
+        attributes, like the controller slave)."""
+        get = values.__getitem__ if isinstance(values, dict) else lambda n: getattr(values, n)
+        known = {f.name for f in fields(cls)}
+        kwargs, scales = {}, [1.0] * len(SENSED)
+        for p in PARAMETERS:
+            value = get(p.name)
+            if p.name.startswith("scale_"):
+                scales[SENSED.index(p.name[6:])] = float(value)
+            elif p.name in ("z1", "z2"):
+                kwargs[p.name] = None if value == NO_DEPTH else float(value)
+            elif p.name in known:
+                kwargs[p.name] = {"integer": int, "boolean": bool}.get(p.kind, float)(value)
+        return cls(**kwargs, scales=tuple(scales))
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    kind: str  # "real", "integer" or "boolean"
+    unit: str | None
+    description: str
+
+    def encode(self, s: Settings):
+        if self.name.startswith("scale_"):
+            return float(s.scales[SENSED.index(self.name[6:])])
+        value = getattr(s, self.name)
+        if self.name in ("z1", "z2"):
+            return NO_DEPTH if value is None else float(value)
+        return {"integer": int, "boolean": bool}.get(self.kind, float)(value)
+
+    def default(self):
+        return self.encode(Settings())
+
+
+PARAMETERS = (
+    Parameter("model", "integer", None, "0 = Lagrangian (3), law (9); 1 = drag (2), law (14)"),
+    Parameter("A", "real", "1", "magnitude of the virtual law, < 1/(1 + epsilon)"),
+    Parameter("C", "real", "1/s", "depth-law convergence rate"),
+    Parameter("M", "real", "m/s", "bound on the depth-rate command after cancelling fz"),
+    Parameter("H", "real", "m", "water depth (known to the drifter)"),
+    Parameter("cd_over_m", "real", "1/s", "own drag parameter over mass (drag model)"),
+    Parameter("has_left", "boolean", None, "a left neighbour exists (smaller initial x)"),
+    Parameter("has_right", "boolean", None, "a right neighbour exists (larger initial x)"),
+    Parameter("estimate", "boolean", None,
+              "estimate the wave first (false: use alpha, k, omega, phi below)"),
+    Parameter("surface", "boolean", None, "surface with the others once met"),
+    Parameter("alpha", "real", "m2/s", "wave ordering parameter, used when estimate is false"),
+    Parameter("k", "real", "rad/m", "wavenumber, used when estimate is false"),
+    Parameter("omega", "real", "rad/s", "wave frequency, used when estimate is false"),
+    Parameter("phi", "real", "rad", "wave initial phase, used when estimate is false"),
+    Parameter("tolerance", "real", "m", "distance to each neighbour that counts as met"),
+    Parameter("dwell_time", "real", "s", "time met before the drifter is ready to surface"),
+    Parameter("z1", "real", "m", "first estimation depth (0: the estimator chooses)"),
+    Parameter("z2", "real", "m", "second estimation depth (0: the estimator chooses)"),
+    Parameter("noise", "real", "1",
+              "simulated sensor noise on the estimator's samples, fraction of each scale"),
+    Parameter("seed", "integer", None, "seed of the simulated sensor noise"),
+    *(Parameter(f"scale_{name}", "real", unit,
+                f"scale of the {name} signal for the noise model (docs/estimation.md)")
+      for name, unit in zip(SENSED, ("m", "m", "m/s", "m/s", "m/s2"))),
+)

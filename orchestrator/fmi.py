@@ -1,0 +1,162 @@
+"""The one place that touches fmpy's and pythonfmu's internals (the rest of the master uses FMI).
+
+What the master needs beyond fmpy's public API, each written once here and checked against the
+versions it was written for (``SUPPORTED``; pinned in pyproject.toml):
+
+- one loaded library per FMU file for all its instances (fmpy's ``FMU2Slave`` dlopens per
+  instance and rebuilds its ctypes prototypes with ``inspect``): ``SharedSlave``;
+- a ``ctypes.PyDLL`` view of that library for the hot loop (no argtypes conversion, GIL held);
+- pythonfmu 0.7's double release of its interpreter state at unload, defused before the library
+  is closed: ``release_python_state``;
+- pythonfmu's growth of ``sys.path`` (one entry per instantiation): ``folded_sys_path``;
+- fmi2GetRealStatus(fmi2LastSuccessfulTime) where an FMU reports it: ``time_reader``.
+"""
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import functools
+import logging
+import sys
+from importlib import metadata
+
+log = logging.getLogger(__name__)
+
+#: package -> (lowest version tested, first version not supported): the internals used here
+SUPPORTED = {"fmpy": ((0, 3, 32), (0, 4)), "pythonfmu": ((0, 7, 0), (0, 8))}
+
+
+def _version(text: str) -> tuple[int, ...]:
+    parts = []
+    for piece in text.split("."):
+        digits = "".join(ch for ch in piece if ch.isdigit())
+        if not digits:
+            break
+        parts.append(int(digits))
+    return tuple(parts)
+
+
+@functools.lru_cache(maxsize=None)
+def check_versions() -> dict[str, str]:
+    """Installed versions of the packages whose internals are used; a warning (logging) for one
+    outside ``SUPPORTED`` (pip's pins normally prevent that)."""
+    found = {}
+    for package, (low, high) in SUPPORTED.items():
+        try:
+            found[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            continue
+        v = _version(found[package])
+        if not low <= v < high:
+            log.warning("%s %s is outside the versions this master was written for (>= %s, < %s)",
+                        package, found[package], ".".join(map(str, low)), ".".join(map(str, high)))
+    return found
+
+
+def this_platform_only(member: str) -> bool:
+    """Extract filter: skip other platforms' binaries (never loaded here; a third of our FMUs)."""
+    from fmpy import platform
+
+    return not member.startswith("binaries/") or member.startswith(f"binaries/{platform}/")
+
+
+def extract(path) -> str:
+    """Unzip an FMU (this platform's binaries only) into a new temporary folder; returns it."""
+    from fmpy import extract as fmpy_extract
+
+    check_versions()
+    return fmpy_extract(str(path), include=this_platform_only)
+
+
+@functools.lru_cache(maxsize=None)
+def shared_slave_class():
+    """fmpy's FMU2Slave, minus the dlclose in freeInstance (the image closes the library once),
+    and with the ctypes prototypes of a library's FMI functions worked out once per process."""
+    from fmpy.fmi2 import FMU2Slave
+
+    prototypes = {}  # FMI function name -> (argtypes, restype, argnames), as fmpy sets them
+
+    class FMU2SharedSlave(FMU2Slave):  # fmpy picks the API prefix from a class name "FMU2..."
+        def _loadFunctions(self):
+            # fmpy derives each prototype from its Python wrapper's signature with inspect
+            # (~2 ms per library); the result is the same for every library, so copy it
+            if not prototypes:
+                super()._loadFunctions()
+                prototypes.update({name: (f.argtypes, f.restype, getattr(f, "argnames", None))
+                                   for name, f in self._functions.items()})
+                return
+            for name, (argtypes, restype, argnames) in prototypes.items():
+                f = getattr(self.dll, name)
+                f.argtypes, f.restype, f.argnames = argtypes, restype, argnames
+                self._functions[name] = f
+
+        def freeInstance(self):
+            self.fmi2FreeInstance(self.component)
+
+    return FMU2SharedSlave
+
+
+def first_slave(model_description, unzipdir: str, instance_name: str):
+    """The first instance of an FMU: loads its library (the FMU2SharedSlave owns it)."""
+    return shared_slave_class()(guid=model_description.guid, unzipDirectory=unzipdir,
+                                modelIdentifier=model_description.coSimulation.modelIdentifier,
+                                instanceName=instance_name)
+
+
+def sharing(first, instance_name: str):
+    """Another instance of first's FMU on first's library handle and ctypes functions."""
+    cls = type(first)
+    slave = cls.__new__(cls)
+    slave.__dict__.update(first.__dict__)
+    slave.instanceName, slave.component, slave.callbacks = instance_name, None, None
+    return slave
+
+
+def raw_library(first) -> ctypes.PyDLL:
+    """A PyDLL on the same handle as first's library: the hot loop's FMI functions."""
+    return ctypes.PyDLL(first.dll._name, handle=first.dll._handle)
+
+
+def release_python_state(first) -> None:
+    """Work around pythonfmu 0.7's unload bug before its library is closed.
+
+    Its binary holds the interpreter state in a static shared_ptr that two unload handlers
+    release (the C++ static destructor, then onLibraryUnload -> finalizePythonInterpreter); the
+    second touches freed memory and, depending on the heap layout, aborts the process
+    (docs/foreign_fmus.md).  Calling the exported finalizePythonInterpreter first releases it
+    once and leaves both handlers nothing to do.  Through the CDLL, so the GIL is released while
+    its worker thread is joined.  FMUs not made by pythonfmu do not export it: nothing to do.
+    """
+    try:
+        finalize = first.dll.finalizePythonInterpreter
+    except AttributeError:
+        return
+    finalize.argtypes, finalize.restype = [], None
+    finalize()
+
+
+@contextlib.contextmanager
+def folded_sys_path(keep_added: bool = True):
+    """pythonfmu prepends an FMU's resources folder to ``sys.path`` at every instantiation: keep
+    one of each added entry (``keep_added``; the instances may import from there later) or none."""
+    before = list(sys.path)
+    try:
+        yield
+    finally:
+        added = [p for p in dict.fromkeys(sys.path) if p not in before] if keep_added else []
+        sys.path[:] = added + before
+
+
+def time_reader(slave):
+    """A function returning (status, fmi2LastSuccessfulTime), or None where the FMU has no
+    fmi2GetRealStatus or does not report that time."""
+    from fmpy.fmi2 import fmi2LastSuccessfulTime
+
+    fn = slave._functions.get("fmi2GetRealStatus")
+    if fn is None:
+        return None
+    value = ctypes.c_double()
+    ref = ctypes.byref(value)
+    if fn(slave.component, fmi2LastSuccessfulTime, ref) != 0:
+        return None
+    return lambda: (fn(slave.component, fmi2LastSuccessfulTime, ref), value.value)
