@@ -16,6 +16,8 @@ from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 
+from .model import signals
+
 # unit name -> SI base-unit exponents (FMI 2.0 UnitDefinitions)
 UNITS = {
     "m": {"m": 1}, "s": {"s": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
@@ -39,11 +41,6 @@ class UnitReal(Real):
 
 
 _SHARED_TABLES: dict = {}  # (class, value references -> names, derived) -> the tables, shared
-
-
-_GRADIENT = (("dfx_dx", "d fx / d x", "1/s"), ("dfx_dz", "d fx / d z", "1/s"),
-             ("dfx_dt", "d fx / d t", "m/s2"), ("dfz_dx", "d fz / d x", "1/s"),
-             ("dfz_dz", "d fz / d z", "1/s"), ("dfz_dt", "d fz / d t", "m/s2"))
 
 
 class Slave(Fmi2Slave):
@@ -84,34 +81,28 @@ class Slave(Fmi2Slave):
         """The ocean role's contract signals (docs/interfaces.md): inputs x, z; outputs fx, fz and
         the flow's partial derivatives (optional in the contract: they make the coupling second
         order)."""
-        self.input("x", 0.0, "probe position along the wave propagation direction", "m")
-        self.input("z", -50.0, "probe height (surface 0, bottom -H)", "m")
-        self.output("fx", "horizontal water velocity at (x, z, t)", "m/s")
-        self.output("fz", "vertical water velocity at (x, z, t), positive up", "m/s")
-        for name, description, unit in _GRADIENT:
-            self.output(name, description + " at (x, z, t)", unit)
+        for sig, start in zip(signals.POSITION, (0.0, -50.0)):
+            self.input(sig.name, start, f"probe {sig.description}", sig.unit)
+        for sig in (*signals.FLOW, *signals.GRADIENT):
+            self.output(sig.name, f"{sig.description} at (x, z, t)", sig.unit)
 
     def gradient_inputs(self):
         """The vehicle's optional inputs: the flow's partial derivatives at the drifter (0 when
         nothing is connected: the water velocity is then held over the step)."""
-        for name, description, unit in _GRADIENT:
-            self.input(name, 0.0, description + " at the drifter", unit)
+        for sig in signals.GRADIENT:
+            self.input(sig.name, 0.0, f"{sig.description} at the drifter", sig.unit)
 
     def vehicle_signals(self, v0_note="", state=("x", "z")):
         """The vehicle role's contract: H, x0, z0, v0; inputs fx, fz, u; outputs x, z, v, a
         (those named in ``state`` are written by start()/advance(), the others by refresh())."""
-        self.parameter("H", 100.0, "water depth", "m")
-        self.parameter("x0", 0.0, "initial position along the wave propagation direction", "m")
-        self.parameter("z0", -50.0, "initial height (surface 0, bottom -H)", "m")
-        self.parameter("v0", 0.0, f"initial horizontal velocity{v0_note}", "m/s")
-        self.input("fx", 0.0, "horizontal water velocity at the drifter", "m/s")
-        self.input("fz", 0.0, "vertical water velocity at the drifter, positive up", "m/s")
-        self.input("u", 0.0, "commanded vertical speed through the water, positive up", "m/s")
-        for name, description, unit in (("x", "position along the wave propagation direction", "m"),
-                                        ("z", "height (surface 0, bottom -H)", "m"),
-                                        ("v", "horizontal velocity", "m/s"),
-                                        ("a", "horizontal acceleration", "m/s2")):
-            self.output(name, description, unit, derived=name not in state)
+        for sig, start in zip(signals.INITIAL, (100.0, 0.0, -50.0, 0.0)):
+            note = v0_note if sig.name == "v0" else ""
+            self.parameter(sig.name, start, sig.description + note, sig.unit)
+        for sig in signals.FLOW:
+            self.input(sig.name, 0.0, f"{sig.description} at the drifter", sig.unit)
+        self.input(signals.COMMAND.name, 0.0, signals.COMMAND.description, signals.COMMAND.unit)
+        for sig in signals.STATE:
+            self.output(sig.name, sig.description, sig.unit, derived=sig.name not in state)
 
     def _declare(self, var):
         self.register_variable(var)

@@ -11,7 +11,8 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from fmus.model.wave import GRADIENT
+from fmus.model import signals
+from fmus.model.settings import PARAMETERS
 from .system import CONTROLLER, OCEAN, VEHICLE
 
 
@@ -25,21 +26,21 @@ class Var:
     meaning: str = ""
 
 
-def _gradient(causality: str) -> tuple[Var, ...]:
-    """The flow's partial derivatives: optional on both sides, connected when both have them
-    (the vehicle then extrapolates the flow over the step: second-order coupling)."""
-    return tuple(Var(name, causality, unit="m/s2" if name.endswith("_dt") else "1/s",
-                     required=False, meaning=f"partial derivative {name[:3]}/{name[4:]} of the flow")
-                 for name in GRADIENT)
+def _signals(group, causality: str, required: bool = True, rename=None, prefix: str = ""):
+    """Contract variables for signals of the one table (fmus/model/signals.py)."""
+    return tuple(Var(rename(g.name) if rename else g.name, causality, unit=g.unit,
+                     required=required, meaning=prefix + g.description) for g in group)
 
+
+_GRADIENT_NOTE = ("optional on both sides, connected when both have them (the vehicle then "
+                  "extrapolates the flow over the step: second-order coupling): ")
+_OWN, _SIDE = signals.OWN, signals.NEIGHBOUR
 
 CONTRACT: dict[str, tuple[Var, ...]] = {
     OCEAN: (
-        Var("x", "input", unit="m", meaning="probe position along wave propagation"),
-        Var("z", "input", unit="m", meaning="probe height, surface 0, bottom -H"),
-        Var("fx", "output", unit="m/s", meaning="horizontal water velocity at (x, z, t)"),
-        Var("fz", "output", unit="m/s", meaning="vertical water velocity, positive up"),
-        *_gradient("output"),
+        *_signals(signals.POSITION, "input", prefix="probe "),
+        *_signals(signals.FLOW, "output", prefix="at (x, z, t): "),
+        *_signals(signals.GRADIENT, "output", required=False, prefix=_GRADIENT_NOTE),
         Var("H", "parameter", unit="m", required=False, meaning="water depth"),
         Var("alpha", "parameter", unit="m2/s", required=False, meaning="wave ordering parameter"),
         Var("k", "parameter", unit="rad/m", required=False, meaning="wavenumber"),
@@ -47,41 +48,28 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
         Var("phi", "parameter", unit="rad", required=False, meaning="initial phase"),
     ),
     VEHICLE: (
-        Var("x0", "parameter", unit="m", meaning="initial position"),
-        Var("z0", "parameter", unit="m", meaning="initial height"),
-        Var("fx", "input", unit="m/s", meaning="horizontal water velocity at the vehicle"),
-        Var("fz", "input", unit="m/s", meaning="vertical water velocity, positive up"),
-        Var("u", "input", unit="m/s", meaning="commanded vertical speed through the water"),
-        *_gradient("input"),
-        Var("x", "output", unit="m", meaning="position along wave propagation"),
-        Var("z", "output", unit="m", meaning="height, surface 0, bottom -H"),
-        Var("v", "output", unit="m/s", meaning="horizontal velocity"),
-        Var("a", "output", unit="m/s2", required=False, meaning="horizontal acceleration"),
-        Var("v0", "parameter", unit="m/s", required=False, meaning="initial velocity"),
-        Var("H", "parameter", unit="m", required=False, meaning="water depth"),
+        *_signals(signals.INITIAL[1:3], "parameter"),
+        *_signals(signals.FLOW, "input", prefix="at the vehicle: "),
+        *_signals((signals.COMMAND,), "input"),
+        *_signals(signals.GRADIENT, "input", required=False, prefix=_GRADIENT_NOTE),
+        *_signals(signals.STATE[:3], "output"),
+        *_signals(signals.STATE[3:], "output", required=False),
+        *_signals(signals.INITIAL[3:], "parameter", required=False),
+        *_signals(signals.INITIAL[:1], "parameter", required=False),
         Var("model", "parameter", type="Integer", required=False,
             meaning="0 Lagrangian, 1 linear drag"),
         Var("cd_over_m", "parameter", unit="1/s", required=False, meaning="drag over mass"),
     ),
     CONTROLLER: (
-        *(Var(n, "input", unit=u, meaning=m) for n, u, m in (
-            ("x", "m", "own position"), ("z", "m", "own height"), ("v", "m/s", "own velocity"),
-            ("a", "m/s2", "own acceleration"), ("fz", "m/s", "vertical water velocity"),
-            ("x_left", "m", "left neighbour's position"), ("v_left", "m/s", "its velocity"),
-            ("a_left", "m/s2", "its acceleration"), ("x_right", "m", "right neighbour's position"),
-            ("v_right", "m/s", "its velocity"), ("a_right", "m/s2", "its acceleration"))),
-        Var("u", "output", unit="m/s", meaning="vertical speed command through the water"),
-        Var("w", "output", unit="1", required=False, meaning="virtual control"),
-        Var("e", "output", unit="1", required=False, meaning="tracking error d - w"),
-        *(Var(n, "parameter", type=t, unit=u, required=False, meaning=m) for n, t, u, m in (
-            ("model", "Integer", "", "drifter model"), ("A", "Real", "1", "virtual-law gain"),
-            ("C", "Real", "1/s", "depth-law rate"), ("M", "Real", "m/s", "depth-rate bound"),
-            ("H", "Real", "m", "water depth"), ("alpha", "Real", "m2/s", "wave parameter"),
-            ("k", "Real", "rad/m", "wave parameter"), ("omega", "Real", "rad/s", "wave parameter"),
-            ("phi", "Real", "rad", "wave parameter"),
-            ("cd_over_m", "Real", "1/s", "own drag over mass"),
-            ("has_left", "Boolean", "", "left neighbour exists"),
-            ("has_right", "Boolean", "", "right neighbour exists"))),
+        *_signals(_OWN, "input", prefix="own "),
+        *(v for side in signals.SIDES for v in _signals(
+            _SIDE, "input", rename=lambda n, side=side: signals.neighbour_input(n, side),
+            prefix=f"{side} neighbour's ")),
+        *_signals(signals.CONTROL[:1], "output"),
+        *_signals(signals.CONTROL[1:], "output", required=False),
+        # the Settings' encoding: optional, a controller takes those it has
+        *(Var(p.name, "parameter", type=p.kind.capitalize(), unit=p.unit or "", required=False,
+              meaning=p.description) for p in PARAMETERS),
     ),
 }
 

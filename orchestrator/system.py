@@ -19,13 +19,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 
-from fmus.model import autonomy, sensors, wave
+from fmus.model import autonomy, sensors, signals
 from fmus.model.settings import Settings
 from .mission import Mission
 
 OCEAN, VEHICLE, CONTROLLER = "wave_field", "drifter", "controller"
 ROLES = (OCEAN, VEHICLE, CONTROLLER)
-ESTIMATES = ("alpha_hat", "k_hat", "omega_hat", "phi_hat")
 BLOCK_ROLE = {"ocean": OCEAN, "vehicle": VEHICLE, "controller": CONTROLLER}  # mission name -> role
 
 
@@ -82,7 +81,11 @@ def build(mission: Mission) -> System:
     w, dm = mission.wave, mission.drifter
     order = mission.order
     n = len(order)
-    flow = ("fx", "fz", *(wave.GRADIENT if mission.simulation.coupling == "extrapolated" else ()))
+    sig = signals
+    position, state = sig.names(sig.POSITION), sig.names(sig.STATE)  # (x, z), (x, z, v, a)
+    flow = (*sig.names(sig.FLOW),
+            *(sig.GRADIENT_NAMES if mission.simulation.coupling == "extrapolated" else ()))
+    u = sig.COMMAND.name
     instances, connections = [], []
     for pos, i in enumerate(order):
         start = mission.drifters[i]
@@ -94,46 +97,46 @@ def build(mission: Mission) -> System:
             Instance(ctrl, CONTROLLER, controller_settings(mission, pos, i).to_parameters()),
         ]
         wire = lambda s, d: connections.append(Connection(s, d))  # noqa: E731
-        wire((vehicle, "x"), (ocean, "x"))
-        wire((vehicle, "z"), (ocean, "z"))
+        for var in position:
+            wire((vehicle, var), (ocean, var))
         for var in flow:  # the gradient if both sides have it
             wire((ocean, var), (vehicle, var))
-        for var in ("x", "z", "v", "a"):
-            wire((vehicle, var), (ctrl, var))
-        wire((ocean, "fz"), (ctrl, "fz"))
-        for side, npos in (("left", pos - 1), ("right", pos + 1)):
+        for var in sig.names(sig.OWN):  # own state from the vehicle, fz from the ocean
+            wire((vehicle if var in state else ocean, var), (ctrl, var))
+        for side, npos, heard in (("left", pos - 1, autonomy.FROM_LEFT),
+                                  ("right", pos + 1, autonomy.FROM_RIGHT)):
             if 0 <= npos < n:
-                neighbour = names(order[npos])[1]
-                for var in ("x", "v", "a"):
-                    wire((neighbour, var), (ctrl, f"{var}_{side}"))
-                heard = autonomy.FROM_LEFT if side == "left" else autonomy.FROM_RIGHT
+                _, their_vehicle, their_ctrl = names(order[npos])
+                for var in sig.names(sig.NEIGHBOUR):
+                    wire((their_vehicle, var), (ctrl, sig.neighbour_input(var, side)))
                 for var in heard:
-                    wire((names(order[npos])[2], var), (ctrl, f"{var}_{side}"))
-        wire((ctrl, "u"), (vehicle, "u"))
+                    wire((their_ctrl, var), (ctrl, sig.neighbour_input(var, side)))
+        wire((ctrl, u), (vehicle, u))
 
     line = [names(i) for i in order]
     inputs_of = {}
     for conn in connections:
         inputs_of.setdefault(conn.dst[0], []).append(conn.dst[1])
-    ctrl_inputs = lambda name: tuple(inputs_of[name])  # noqa: E731
+    ctrl_out = (*sig.names(sig.CONTROL), *sig.names(sig.BROADCAST))
+    feedthrough = tuple(v for v in state if v not in position)  # v, a: the flow's images
 
     schedule = [
-        Phase("set", tuple((o, ("x", "z")) for o, _, _ in line)),
+        Phase("set", tuple((o, position) for o, _, _ in line)),
         Phase("get", tuple((o, flow) for o, _, _ in line)),
         Phase("set", tuple((v, flow) for _, v, _ in line)),
-        Phase("get", tuple((v, ("v", "a")) for _, v, _ in line)),
-        Phase("set", tuple((c, ctrl_inputs(c)) for _, _, c in line)),
-        Phase("get", tuple((c, ("u", "w", "e", *autonomy.BROADCAST)) for _, _, c in line)),
-        Phase("set", tuple((v, ("u",)) for _, v, _ in line)),
+        Phase("get", tuple((v, feedthrough) for _, v, _ in line)),
+        Phase("set", tuple((c, tuple(inputs_of[c])) for _, _, c in line)),
+        Phase("get", tuple((c, ctrl_out) for _, _, c in line)),
+        Phase("set", tuple((v, (u,)) for _, v, _ in line)),
         Phase("step", tuple((v, ()) for _, v, _ in line)),
-        Phase("get", tuple((v, ("x", "z")) for _, v, _ in line)),
+        Phase("get", tuple((v, position) for _, v, _ in line)),
         Phase("step", tuple((name, ()) for o, _, c in line for name in (o, c))),
     ]
     # after initialisation, read every output another block reads before its producer's first get
-    prologue = [Phase("get", tuple((v, ("x", "z")) for _, v, _ in line)),
-                Phase("get", tuple((c, ("u", "w", "e", *autonomy.BROADCAST)) for _, _, c in line))]
+    prologue = [Phase("get", tuple((v, position) for _, v, _ in line)),
+                Phase("get", tuple((c, ctrl_out) for _, _, c in line))]
     records = {}
-    for signal, role in (("x", 1), ("z", 1), ("v", 1), ("u", 2), ("w", 2), ("e", 2),
-                         ("phase", 2), *((p, 2) for p in ESTIMATES)):
+    for signal, role in ((*((s, 1) for s in state[:3]), *((s, 2) for s in sig.names(sig.CONTROL)),
+                          ("phase", 2), *((p, 2) for p in sig.ESTIMATES))):
         records[signal] = [(names(i)[role], signal) for i in range(len(mission.drifters))]
     return System(instances, connections, prologue, schedule, record_after=5, records=records)

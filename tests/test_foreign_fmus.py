@@ -16,7 +16,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime, fmi2Terminated
 
-from fmus.model import wave
+from fmus.model import signals, wave
 from tests.foreign import build_fmu
 
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
@@ -97,8 +97,8 @@ def _interface(path):
 def test_wave_probe_has_the_wave_field_interface(foreign_fmus, wave_field_fmu):
     """Ours less the optional flow gradient: the probe runs with the flow held over the step."""
     ours, foreign = _interface(wave_field_fmu), _interface(foreign_fmus["wave_probe"])
-    assert set(wave.GRADIENT) <= ours.keys()
-    assert foreign.keys() == ours.keys() - set(wave.GRADIENT)
+    assert set(signals.GRADIENT_NAMES) <= ours.keys()
+    assert foreign.keys() == ours.keys() - set(signals.GRADIENT_NAMES)
     for name, (*attrs, start, vr) in foreign.items():
         *our_attrs, our_start, our_vr = ours[name]
         assert (attrs, vr) == (our_attrs, our_vr), name

@@ -4,17 +4,9 @@ The mission logic is orchestrator/autonomy.py (bundled); this class only binds F
 """
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Variability, String
 
-from ..model import autonomy
+from ..model import autonomy, signals
 from ..model.settings import PARAMETERS, Settings
 from ..slave_base import Slave
-
-OWN = (("x", "own position", "m"), ("z", "own height (surface 0, bottom -H)", "m"),
-       ("v", "own horizontal velocity", "m/s"), ("a", "own horizontal acceleration", "m/s2"),
-       ("fz", "vertical water velocity at the drifter", "m/s"))
-NEIGHBOUR = (("x", "position", "m"), ("v", "velocity", "m/s"), ("a", "acceleration", "m/s2"))
-BROADCAST_UNITS = {"alpha_hat": "m2/s", "k_hat": "rad/m", "omega_hat": "rad/s", "phi_hat": "rad",
-                   "t_surface": "s"}
-
 
 class Controller(Slave):
     author = "drifters project"
@@ -25,20 +17,22 @@ class Controller(Slave):
         super().__init__(**kwargs)
         for p in PARAMETERS:  # the Settings' one encoding (fmus/model/settings.py)
             self.parameter(p.name, p.default(), p.description, p.unit, kind=p.kind)
-        for name, description, unit in OWN:
-            self.input(name, -50.0 if name == "z" else 0.0, description, unit)
-        for side in ("left", "right"):
-            for name, description, unit in NEIGHBOUR:
-                self.input(f"{name}_{side}", 0.0, f"{side} neighbour's {description}", unit)
-            for name in (autonomy.FROM_LEFT if side == "left" else autonomy.FROM_RIGHT):
+        for sig in signals.OWN:
+            self.input(sig.name, -50.0 if sig.name == "z" else 0.0, f"own {sig.description}",
+                       sig.unit)
+        broadcast = signals.by_name(signals.BROADCAST)
+        for side, heard in zip(signals.SIDES, (autonomy.FROM_LEFT, autonomy.FROM_RIGHT)):
+            for sig in signals.NEIGHBOUR:
+                self.input(signals.neighbour_input(sig.name, side), 0.0,
+                           f"{side} neighbour's {sig.description}", sig.unit)
+            for name in heard:
                 start = autonomy.NEVER if name == "t_surface" else 0.0
-                self.input(f"{name}_{side}", start, f"{side} neighbour's broadcast {name}",
-                           BROADCAST_UNITS.get(name, "1"))
-        self.output("u", "vertical speed command through the water", "m/s")
-        self.output("w", "virtual control: the transformed depth d = cos(pi z/H) to track", "1")
-        self.output("e", "tracking error d - w", "1")
-        for name in autonomy.BROADCAST:
-            self.output(name, f"broadcast to the neighbours: {name}", BROADCAST_UNITS.get(name, "1"),
+                self.input(signals.neighbour_input(name, side), start,
+                           f"{side} neighbour's {broadcast[name].description}", broadcast[name].unit)
+        for sig in signals.CONTROL:
+            self.output(sig.name, sig.description, sig.unit)
+        for sig in signals.BROADCAST:
+            self.output(sig.name, f"{sig.description} (to the neighbours)", sig.unit,
                         derived=False)  # written by advance(), not refresh()
         self.failure = ""
         self.register_variable(String("failure", causality=Fmi2Causality.output,

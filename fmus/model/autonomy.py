@@ -22,7 +22,7 @@ Everything a drifter learns about the others comes from its two line-graph neigh
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 from . import consensus, control, sensors
 from .estimation import estimator
@@ -34,9 +34,6 @@ PHASES = {ESTIMATE: "estimate", CONSENSUS: "consensus", RENDEZVOUS: "rendezvous"
 NEVER = 1e300  # "no surfacing time yet"
 SUMS_L = tuple(f"{term}_L" for term in consensus.SUM_TERMS)  # partial sums from the left end
 SUMS_R = tuple(f"{term}_R" for term in consensus.SUM_TERMS)  # ... and from the right end
-BROADCAST = ("alpha_hat", "k_hat", "omega_hat", "phi_hat", "has_estimate", "estimated_L",
-             "estimated_R", "ready_L", "ready_R", "count_L", "count_R", "t_surface", "phase",
-             *SUMS_L, *SUMS_R)
 # what a controller reads of each neighbour's broadcast
 FROM_LEFT = ("estimated_L", "ready_L", "count_L", "t_surface", *SUMS_L)
 FROM_RIGHT = ("estimated_R", "ready_R", "count_R", "t_surface", *SUMS_R)
@@ -70,6 +67,9 @@ class Broadcast:
     sum_omega_R: float = 0.0
     sum_cos_phi_R: float = 0.0
     sum_sin_phi_R: float = 0.0
+
+
+BROADCAST = tuple(f.name for f in fields(Broadcast))  #: the broadcast's signals, in order
 
 
 def chain(own: bool, from_left: float, from_right: float, has_left: bool, has_right: bool):

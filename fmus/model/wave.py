@@ -33,11 +33,8 @@ def flow(x, z, t, H, alpha, k, omega, phi):
             -alpha * k * m.sin(q) * m.cos(th))
 
 
-GRADIENT = ("dfx_dx", "dfx_dz", "dfx_dt", "dfz_dx", "dfz_dz", "dfz_dt")  #: flow_gradient's order
-
-
 def flow_gradient(x, z, t, H, alpha, k, omega, phi):
-    """Partial derivatives of flow (1) at (x, z, t), in the order of ``GRADIENT`` [1/s, m/s^2].
+    """Partial derivatives of flow (1) at (x, z, t), in the order of ``signals.GRADIENT`` [1/s, m/s^2].
 
     With theta = k x - omega t + phi, q = pi z/H, p = pi/H: dfx/dx = alpha p k cos q cos theta,
     dfx/dz = -alpha p^2 sin q sin theta, dfx/dt = -alpha p omega cos q cos theta, dfz/dx =
@@ -86,7 +83,7 @@ def flow_two_layer(x, z, t, H, a, z_u, k, omega, phi):
 
 
 def flow_gradient_two_layer(x, z, t, H, a, z_u, k, omega, phi):
-    """flow_two_layer's partial derivatives, in the order of ``GRADIENT`` (each layer's own:
+    """flow_two_layer's partial derivatives, in the order of ``signals.GRADIENT`` (each layer's own:
     fx jumps at the interface, which no linearisation bridges)."""
     m = math_for(x, z, t)
     th = k * x - omega * t + phi

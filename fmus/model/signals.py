@@ -1,0 +1,68 @@
+"""Every signal that crosses a block boundary: its name, unit and meaning, written once.
+
+The slaves declare their variables from this table (``fmus/slave_base.py``, the controller), the
+system wires the blocks by these names (``orchestrator/system.py``), the contract checks foreign
+FMUs against them (``orchestrator/contract.py``) and the docs are generated from it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+from .autonomy import Broadcast
+
+
+@dataclass(frozen=True)
+class Signal:
+    name: str
+    unit: str
+    description: str
+
+
+def names(signals) -> tuple[str, ...]:
+    return tuple(s.name for s in signals)
+
+
+# --- the ocean probe: position in, water velocity (and its partial derivatives) out -------------
+POSITION = (Signal("x", "m", "position along the wave propagation direction"),
+            Signal("z", "m", "height (surface 0, bottom -H)"))
+FLOW = (Signal("fx", "m/s", "horizontal water velocity"),
+        Signal("fz", "m/s", "vertical water velocity, positive up"))
+#: the flow's partial derivatives, in wave.flow_gradient's order (optional on both sides of the
+#: ocean -> vehicle connection: with them the coupling is second order, docs/math.md)
+GRADIENT = (Signal("dfx_dx", "1/s", "d fx / d x"), Signal("dfx_dz", "1/s", "d fx / d z"),
+            Signal("dfx_dt", "m/s2", "d fx / d t"), Signal("dfz_dx", "1/s", "d fz / d x"),
+            Signal("dfz_dz", "1/s", "d fz / d z"), Signal("dfz_dt", "m/s2", "d fz / d t"))
+GRADIENT_NAMES = names(GRADIENT)
+
+# --- the vehicle: water velocity and command in, state out -------------------------------------
+COMMAND = Signal("u", "m/s", "commanded vertical speed through the water, positive up")
+STATE = (*POSITION, Signal("v", "m/s", "horizontal velocity"),
+         Signal("a", "m/s2", "horizontal acceleration"))
+INITIAL = (Signal("H", "m", "water depth"),
+           Signal("x0", "m", "initial position along the wave propagation direction"),
+           Signal("z0", "m", "initial height (surface 0, bottom -H)"),
+           Signal("v0", "m/s", "initial horizontal velocity"))
+
+# --- the controller: own and neighbours' measurements in, command and broadcast out ------------
+OWN = (*STATE, FLOW[1])  #: what a controller measures of itself (x, z, v, a, fz)
+NEIGHBOUR = STATE[:1] + STATE[2:]  #: what it hears of each neighbour's vehicle (x, v, a)
+SIDES = ("left", "right")
+CONTROL = (COMMAND,
+           Signal("w", "1", "virtual control: the transformed depth d = cos(pi z/H) to track"),
+           Signal("e", "1", "tracking error d - w"))
+
+_BROADCAST_UNITS = {"alpha_hat": "m2/s", "k_hat": "rad/m", "omega_hat": "rad/s", "phi_hat": "rad",
+                    "t_surface": "s"}
+#: what a controller tells its neighbours: autonomy.Broadcast's fields, in order
+BROADCAST = tuple(Signal(f.name, _BROADCAST_UNITS.get(f.name, "1"), f"broadcast: {f.name}")
+                  for f in fields(Broadcast))
+ESTIMATES = tuple(s.name for s in BROADCAST if s.name.endswith("_hat"))  #: recorded per drifter
+
+
+def neighbour_input(name: str, side: str) -> str:
+    """The controller input carrying a neighbour's signal: ``x_left``, ``t_surface_right``."""
+    return f"{name}_{side}"
+
+
+def by_name(*groups) -> dict[str, Signal]:
+    return {s.name: s for group in groups for s in group}
