@@ -1,4 +1,4 @@
-"""Measure the wave-parameter estimator (orchestrator/estimation.py): docs/estimation.md's numbers.
+"""Measure the wave-parameter estimator (fmus/model/estimation/): docs/estimation.md's numbers.
 
     PYTHONPATH=. python examples/estimation_report.py [--quick]
 

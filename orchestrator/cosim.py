@@ -16,12 +16,16 @@ from .run import drive
 
 
 def blocks_for(mission: Mission, fmus: dict[str, Path] | None = None) -> dict[str, Block]:
-    """Our FMUs (built if needed) for each role, replaced by the mission's ``[blocks.*]``."""
+    """Our FMUs (built if needed) for each role, replaced by the mission's ``[blocks.*]`` (a
+    project block named there is built here if missing or stale)."""
     blocks = {role: Block(path, built_here=True)
               for role, path in (fmus or fmu_build.ensure_built()).items()}
     for role, spec in mission.blocks:
+        ours = fmu_build.is_project_fmu(spec.fmu)
+        if ours:
+            fmu_build.ensure_built(blocks=(Path(spec.fmu).stem,))
         blocks[system_mod.BLOCK_ROLE[role]] = Block(spec.fmu, dict(spec.map), dict(spec.parameters),
-                                                    built_here=fmu_build.is_project_fmu(spec.fmu))
+                                                    built_here=ours)
     return blocks
 
 

@@ -243,11 +243,12 @@ def _drifters(rows) -> tuple[Start, ...]:
 
 
 def _block_fmu(where: str, name: str, base: Path) -> Path:
-    """A path to an FMU file (relative to the mission), or one of this project's block names."""
+    """A path to an FMU file (relative to the mission), or one of this project's block names (its
+    path in build/fmus; parsing builds nothing: the run builds it if needed, cosim.blocks_for)."""
     from . import build
 
     if not name.endswith(".fmu") and name in build.ALL_BLOCKS:
-        return build.ensure_built(blocks=(name,))[name]
+        return build.fmu_path(name)
     fmu = (base / name).resolve()
     if not fmu.is_file():
         raise MissionError(f"{where}.fmu: no such file {fmu} (project blocks: "

@@ -1,4 +1,4 @@
-"""Wave-parameter estimation (orchestrator/estimation.py) against drifters simulated here.
+"""Wave-parameter estimation (fmus/model/estimation/) against drifters simulated here.
 
 The simulation is the project's: ocean.flow and vehicle.drifter_step (Euler, inputs held over the
 step, dt = 0.1 s), the drifter's depth held by control.depth_keeping_command towards the

@@ -1,6 +1,6 @@
 """Controller FMU, one per drifter: estimation, consensus, rendezvous laws (9)/(14) + (12), surfacing.
 
-The mission logic is orchestrator/autonomy.py (bundled); this class only binds FMI variables to it.
+The mission logic is fmus/model/autonomy.py; this class only binds FMI variables to it.
 """
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Variability, String
 
