@@ -16,7 +16,10 @@ from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 
+from pythonfmu.default_experiment import DefaultExperiment
+
 from .model import signals
+from .model.settings import DEPTH_MAX, DEPTH_MIN
 
 # unit name -> SI base-unit exponents (FMI 2.0 UnitDefinitions)
 UNITS = {
@@ -26,18 +29,38 @@ UNITS = {
 }
 
 
-class UnitReal(Real):
-    """pythonfmu's Real plus the FMI ``unit`` attribute."""
+def _attributes(node: Element, tag: str, **attrs) -> Element:
+    """Set the FMI type element's attributes that pythonfmu does not write (unit, min, max)."""
+    element = node.find(tag)
+    for key, value in attrs.items():
+        if value is not None:
+            element.set(key, value if isinstance(value, str) else f"{value:.16g}")
+    return node
 
-    def __init__(self, name, unit=None, **kwargs):
+
+class UnitReal(Real):
+    """pythonfmu's Real plus the FMI ``unit``, ``min`` and ``max`` attributes."""
+
+    def __init__(self, name, unit=None, minimum=None, maximum=None, **kwargs):
         super().__init__(name, **kwargs)
-        self.unit = unit
+        self.unit, self.minimum, self.maximum = unit, minimum, maximum
 
     def to_xml(self) -> Element:
-        node = super().to_xml()
-        if self.unit is not None:
-            node.find("Real").set("unit", self.unit)
-        return node
+        return _attributes(super().to_xml(), "Real", unit=self.unit, min=self.minimum,
+                           max=self.maximum)
+
+
+class BoundedInteger(Integer):
+    """pythonfmu's Integer plus ``min`` and ``max`` (a code such as the drifter model)."""
+
+    def __init__(self, name, minimum=None, maximum=None, **kwargs):
+        super().__init__(name, **kwargs)
+        self.minimum, self.maximum = minimum, maximum
+
+    def to_xml(self) -> Element:
+        return _attributes(super().to_xml(), "Integer",
+                           min=None if self.minimum is None else str(int(self.minimum)),
+                           max=None if self.maximum is None else str(int(self.maximum)))
 
 
 _SHARED_TABLES: dict = {}  # (class, value references -> names, derived) -> the tables, shared
@@ -45,6 +68,9 @@ _SHARED_TABLES: dict = {}  # (class, value references -> names, derived) -> the 
 
 class Slave(Fmi2Slave):
     """Base of the project's slaves: variables by name, batched get/set, outputs kept fresh."""
+
+    #: what an importer runs by default (fmpy simulate, ...): 100 s at the examples' 0.1 s step
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=100.0, step_size=0.1)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -54,10 +80,13 @@ class Slave(Fmi2Slave):
         self._stale = True  # outputs not yet recomputed for the current inputs, time and state
 
     # -- declaring -----------------------------------------------------------------------------
-    def parameter(self, name, start, description, unit=None, kind="real"):
+    def parameter(self, name, start, description, unit=None, minimum=None, maximum=None,
+                  kind="real"):
+        """A fixed parameter; ``minimum``/``maximum`` where physics bounds it (FMI min/max)."""
         setattr(self, name, start)
-        var_cls = {"real": UnitReal, "integer": Integer, "boolean": Boolean}[kind]
-        extra = {"unit": unit} if kind == "real" else {}
+        var_cls = {"real": UnitReal, "integer": BoundedInteger, "boolean": Boolean}[kind]
+        extra = {"boolean": {}, "integer": {"minimum": minimum, "maximum": maximum}}.get(
+            kind, {"unit": unit, "minimum": minimum, "maximum": maximum})
         self._declare(var_cls(name, causality=Fmi2Causality.parameter,
                               variability=Fmi2Variability.fixed, initial=Fmi2Initial.exact,
                               description=description, **extra))
@@ -95,9 +124,11 @@ class Slave(Fmi2Slave):
     def vehicle_signals(self, v0_note="", state=("x", "z")):
         """The vehicle role's contract: H, x0, z0, v0; inputs fx, fz, u; outputs x, z, v, a
         (those named in ``state`` are written by start()/advance(), the others by refresh())."""
+        bounds = {"H": (DEPTH_MIN, DEPTH_MAX), "z0": (-DEPTH_MAX, 0.0)}
         for sig, start in zip(signals.INITIAL, (100.0, 0.0, -50.0, 0.0)):
             note = v0_note if sig.name == "v0" else ""
-            self.parameter(sig.name, start, sig.description + note, sig.unit)
+            self.parameter(sig.name, start, sig.description + note, sig.unit,
+                           *bounds.get(sig.name, (None, None)))
         for sig in signals.FLOW:
             self.input(sig.name, 0.0, f"{sig.description} at the drifter", sig.unit)
         self.input(signals.COMMAND.name, 0.0, signals.COMMAND.description, signals.COMMAND.unit)

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 
 from fmus.model import autonomy, sensors, signals
-from fmus.model.settings import Settings
+from fmus.model.settings import SEED_MAX, Settings
 from .mission import Mission
 
 OCEAN, VEHICLE, CONTROLLER = "wave_field", "drifter", "controller"
@@ -72,7 +72,7 @@ def controller_settings(mission: Mission, position: int, index: int) -> Settings
                     tolerance=mission.simulation.tolerance, dwell_time=plan.dwell_time,
                     estimate=plan.estimate, surface=plan.surface, alpha=w.alpha, k=w.k,
                     omega=w.omega, phi=w.phi, z1=plan.z1, z2=plan.z2, noise=plan.noise,
-                    seed=plan.seed * 100003 + index,
+                    seed=(plan.seed * 100003 + index) % (SEED_MAX + 1),
                     scales=tuple(scales[name] for name in sensors.SIGNALS))
 
 

@@ -16,7 +16,8 @@ class Controller(Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         for p in PARAMETERS:  # the Settings' one encoding (fmus/model/settings.py)
-            self.parameter(p.name, p.default(), p.description, p.unit, kind=p.kind)
+            self.parameter(p.name, p.default(), p.description, p.unit, kind=p.kind,
+                           minimum=p.minimum, maximum=p.maximum)
         for sig in signals.OWN:
             self.input(sig.name, -50.0 if sig.name == "z" else 0.0, f"own {sig.description}",
                        sig.unit)

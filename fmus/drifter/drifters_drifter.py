@@ -10,8 +10,8 @@ class Drifter(Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.parameter("model", vehicle.LAGRANGIAN, "0 = Lagrangian (3), 1 = linear drag (2)",
-                       kind="integer")
-        self.parameter("cd_over_m", 0.0, "drag parameter over mass (drag model)", "1/s")
+                       kind="integer", minimum=vehicle.LAGRANGIAN, maximum=vehicle.DRAG)
+        self.parameter("cd_over_m", 0.0, "drag parameter over mass (drag model)", "1/s", 0.0)
         self.vehicle_signals(" (drag model)")
         self.gradient_inputs()
         self._vs = 0.0          # velocity state (drag model)

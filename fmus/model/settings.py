@@ -11,9 +11,11 @@ import math
 from dataclasses import dataclass, fields
 
 from .sensors import SIGNALS as SENSED
-from .vehicle import LAGRANGIAN
+from .vehicle import DRAG, LAGRANGIAN
 
 NO_DEPTH = 0.0  #: FMU encoding of "the estimator chooses the depth" (z = 0 is the surface)
+DEPTH_MIN, DEPTH_MAX = 1.0, 11000.0  #: water depths [m] a controller accepts (the deepest trench)
+SEED_MAX = 2**31 - 1  #: seeds travel as FMI Integers (32 bits)
 
 
 @dataclass(frozen=True)
@@ -77,6 +79,8 @@ class Parameter:
     kind: str  # "real", "integer" or "boolean"
     unit: str | None
     description: str
+    minimum: float | None = None  #: where physics bounds it (declared as the FMU's min/max)
+    maximum: float | None = None
 
     def encode(self, s: Settings):
         if self.name.startswith("scale_"):
@@ -91,29 +95,33 @@ class Parameter:
 
 
 PARAMETERS = (
-    Parameter("model", "integer", None, "0 = Lagrangian (3), law (9); 1 = drag (2), law (14)"),
-    Parameter("A", "real", "1", "magnitude of the virtual law, < 1/(1 + epsilon)"),
-    Parameter("C", "real", "1/s", "depth-law convergence rate"),
-    Parameter("M", "real", "m/s", "bound on the depth-rate command after cancelling fz"),
-    Parameter("H", "real", "m", "water depth (known to the drifter)"),
-    Parameter("cd_over_m", "real", "1/s", "own drag parameter over mass (drag model)"),
+    Parameter("model", "integer", None, "0 = Lagrangian (3), law (9); 1 = drag (2), law (14)",
+              LAGRANGIAN, DRAG),
+    Parameter("A", "real", "1", "magnitude of the virtual law, < 1/(1 + epsilon)", 0.0, 1.0),
+    Parameter("C", "real", "1/s", "depth-law convergence rate", 0.0),
+    Parameter("M", "real", "m/s", "bound on the depth-rate command after cancelling fz", 0.0),
+    Parameter("H", "real", "m", "water depth (known to the drifter)", DEPTH_MIN, DEPTH_MAX),
+    Parameter("cd_over_m", "real", "1/s", "own drag parameter over mass (drag model)", 0.0),
     Parameter("has_left", "boolean", None, "a left neighbour exists (smaller initial x)"),
     Parameter("has_right", "boolean", None, "a right neighbour exists (larger initial x)"),
     Parameter("estimate", "boolean", None,
               "estimate the wave first (false: use alpha, k, omega, phi below)"),
     Parameter("surface", "boolean", None, "surface with the others once met"),
-    Parameter("alpha", "real", "m2/s", "wave ordering parameter, used when estimate is false"),
-    Parameter("k", "real", "rad/m", "wavenumber, used when estimate is false"),
-    Parameter("omega", "real", "rad/s", "wave frequency, used when estimate is false"),
+    Parameter("alpha", "real", "m2/s", "wave ordering parameter, used when estimate is false",
+              0.0),
+    Parameter("k", "real", "rad/m", "wavenumber, used when estimate is false", 0.0),
+    Parameter("omega", "real", "rad/s", "wave frequency, used when estimate is false", 0.0),
     Parameter("phi", "real", "rad", "wave initial phase, used when estimate is false"),
-    Parameter("tolerance", "real", "m", "distance to each neighbour that counts as met"),
-    Parameter("dwell_time", "real", "s", "time met before the drifter is ready to surface"),
-    Parameter("z1", "real", "m", "first estimation depth (0: the estimator chooses)"),
-    Parameter("z2", "real", "m", "second estimation depth (0: the estimator chooses)"),
+    Parameter("tolerance", "real", "m", "distance to each neighbour that counts as met", 0.0),
+    Parameter("dwell_time", "real", "s", "time met before the drifter is ready to surface", 0.0),
+    Parameter("z1", "real", "m", "first estimation depth (0: the estimator chooses)",
+              -DEPTH_MAX, 0.0),
+    Parameter("z2", "real", "m", "second estimation depth (0: the estimator chooses)",
+              -DEPTH_MAX, 0.0),
     Parameter("noise", "real", "1",
-              "simulated sensor noise on the estimator's samples, fraction of each scale"),
-    Parameter("seed", "integer", None, "seed of the simulated sensor noise"),
+              "simulated sensor noise on the estimator's samples, fraction of each scale", 0.0),
+    Parameter("seed", "integer", None, "seed of the simulated sensor noise", 0, SEED_MAX),
     *(Parameter(f"scale_{name}", "real", unit,
-                f"scale of the {name} signal for the noise model (docs/estimation.md)")
+                f"scale of the {name} signal for the noise model (docs/estimation.md)", 0.0)
       for name, unit in zip(SENSED, ("m", "m", "m/s", "m/s", "m/s2"))),
 )

@@ -9,7 +9,7 @@ class QuadraticDrifter(Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("cq_over_m", 40.0, "quadratic drag coefficient over mass", "1/m")
+        self.parameter("cq_over_m", 40.0, "quadratic drag coefficient over mass", "1/m", 0.0)
         self.vehicle_signals(state=("x", "z", "v"))
         self.start()
 

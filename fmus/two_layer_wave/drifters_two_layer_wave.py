@@ -1,6 +1,6 @@
 """Ocean flow probe FMU: a two-layer interfacial internal wave (the model behind (4))."""
 from ..model import wave
-from ..slave_base import Slave
+from ..slave_base import DEPTH_MAX, DEPTH_MIN, Slave
 
 
 class TwoLayerWave(Slave):
@@ -9,11 +9,12 @@ class TwoLayerWave(Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("H", 100.0, "water depth", "m")
-        self.parameter("a", 5.0, "interface displacement amplitude", "m")
-        self.parameter("z_u", 30.0, "upper-layer thickness (interface at rest at z = -z_u)", "m")
-        self.parameter("k", 0.12566370614359174, "horizontal wavenumber", "rad/m")
-        self.parameter("omega", 0.12566370614359174, "wave frequency", "rad/s")
+        self.parameter("H", 100.0, "water depth", "m", DEPTH_MIN, DEPTH_MAX)
+        self.parameter("a", 5.0, "interface displacement amplitude", "m", 0.0)
+        self.parameter("z_u", 30.0, "upper-layer thickness (interface at rest at z = -z_u)", "m",
+                       0.0, DEPTH_MAX)
+        self.parameter("k", 0.12566370614359174, "horizontal wavenumber", "rad/m", 0.0)
+        self.parameter("omega", 0.12566370614359174, "wave frequency", "rad/s", 0.0)
         self.parameter("phi", 0.0, "initial phase", "rad")
         self.ocean_probe_signals()
 

@@ -1,6 +1,6 @@
 """Ocean flow probe FMU: the internal wave (1) sampled at one drifter's position."""
 from ..model import wave
-from ..slave_base import Slave
+from ..slave_base import DEPTH_MAX, DEPTH_MIN, Slave
 
 
 class WaveField(Slave):
@@ -9,10 +9,10 @@ class WaveField(Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("H", 100.0, "water depth", "m")
-        self.parameter("alpha", 10.0, "ordering parameter, proportional to the wave amplitude", "m2/s")
-        self.parameter("k", 0.12566370614359174, "horizontal wavenumber", "rad/m")
-        self.parameter("omega", 0.12566370614359174, "wave frequency", "rad/s")
+        self.parameter("H", 100.0, "water depth", "m", DEPTH_MIN, DEPTH_MAX)
+        self.parameter("alpha", 10.0, "ordering parameter, proportional to the wave amplitude", "m2/s", 0.0)
+        self.parameter("k", 0.12566370614359174, "horizontal wavenumber", "rad/m", 0.0)
+        self.parameter("omega", 0.12566370614359174, "wave frequency", "rad/s", 0.0)
         self.parameter("phi", 0.0, "initial phase", "rad")
         self.ocean_probe_signals()
 

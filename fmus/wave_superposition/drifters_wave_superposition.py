@@ -1,6 +1,6 @@
 """Ocean flow probe FMU: up to four superposed mode-1 internal waves (1) (the paper's future work)."""
 from ..model import wave
-from ..slave_base import Slave
+from ..slave_base import DEPTH_MAX, DEPTH_MIN, Slave
 
 WAVES = 4
 
@@ -11,11 +11,12 @@ class WaveSuperposition(Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("H", 100.0, "water depth", "m")
+        self.parameter("H", 100.0, "water depth", "m", DEPTH_MIN, DEPTH_MAX)
         for i in range(1, WAVES + 1):
-            self.parameter(f"alpha{i}", 10.0 if i == 1 else 0.0, f"wave {i}: ordering parameter", "m2/s")
-            self.parameter(f"k{i}", 0.12566370614359174, f"wave {i}: wavenumber", "rad/m")
-            self.parameter(f"omega{i}", 0.12566370614359174, f"wave {i}: frequency", "rad/s")
+            self.parameter(f"alpha{i}", 10.0 if i == 1 else 0.0, f"wave {i}: ordering parameter", "m2/s",
+                           0.0)
+            self.parameter(f"k{i}", 0.12566370614359174, f"wave {i}: wavenumber", "rad/m", 0.0)
+            self.parameter(f"omega{i}", 0.12566370614359174, f"wave {i}: frequency", "rad/s", 0.0)
             self.parameter(f"phi{i}", 0.0, f"wave {i}: initial phase", "rad")
         self.ocean_probe_signals()
         self._waves = ()

@@ -1,0 +1,56 @@
+"""What importers read from our FMUs: a DefaultExperiment that runs, bounds on the parameters
+physics bounds, integer codes with their range, a unit on every Real."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+
+from fmus.model import wave
+
+BLOCKS = ("wave_field", "drifter", "controller", "two_layer_wave", "wave_superposition",
+          "quadratic_drifter")
+
+
+@pytest.fixture(scope="module")
+def every_block(tmp_path_factory):
+    from orchestrator import build
+
+    return {b: p for b, p in zip(BLOCKS, build.build(tmp_path_factory.mktemp("all"), BLOCKS))}
+
+
+@pytest.mark.parametrize("block", BLOCKS)
+def test_every_real_has_a_unit_and_codes_have_their_range(every_block, block):
+    md = read_model_description(str(every_block[block]))
+    de = md.defaultExperiment
+    assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, 100.0, 0.1)
+    for v in md.modelVariables:
+        if v.type == "Real":
+            assert v.unit, f"{v.name} has no unit"
+        if v.type == "Integer" and v.name == "model":
+            assert (int(v.min), int(v.max)) == (0, 1)
+    by_name = {v.name: v for v in md.modelVariables}
+    if "H" in by_name:  # a water depth is positive and at most the deepest ocean
+        assert float(by_name["H"].min) > 0 and float(by_name["H"].max) <= 11000
+
+
+def test_fmpy_simulate_with_the_default_experiment_gives_the_wave(every_block):
+    """`fmpy simulate wave_field.fmu` with its defaults: the flow (1) at the probe's start
+    position (0, -50 + 10) for the whole DefaultExperiment."""
+    result = simulate_fmu(str(every_block["wave_field"]), start_values={"z": -40.0},
+                          output=["fx", "fz"])
+    t = result["time"]
+    assert t[-1] == pytest.approx(100.0)
+    H, alpha, k, omega = 100.0, 10.0, 2 * math.pi / 50, 2 * math.pi / 50
+    fx, fz = wave.flow(np.zeros_like(t), np.full_like(t, -40.0), t, H, alpha, k, omega, 0.0)
+    assert result["fx"] == pytest.approx(fx, abs=1e-12)
+    assert result["fz"] == pytest.approx(fz, abs=1e-12)
+
+
+def test_fmpy_simulate_of_a_drifter_in_still_water_keeps_it_still(every_block):
+    result = simulate_fmu(str(every_block["drifter"]), start_values={"x0": 5.0, "z0": -30.0},
+                          output=["x", "z"])
+    assert result["time"][-1] == pytest.approx(100.0)
+    assert np.all(result["x"] == 5.0) and np.all(result["z"] == -30.0)
