@@ -26,6 +26,7 @@ test: fmus
 bench: fmus
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/sweep_speedup.py
+	$(BIN)/python benchmarks/floor_before_after.py
 
 readmes: setup  # fmus/<block>/README.md from the built FMUs (a test checks they are current)
 	$(BIN)/python -m orchestrator.fmu_readme

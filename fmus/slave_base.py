@@ -63,7 +63,19 @@ class BoundedInteger(Integer):
                            max=None if self.maximum is None else str(int(self.maximum)))
 
 
-_SHARED_TABLES: dict = {}  # (class, value references -> names, derived) -> the tables, shared
+_SHARED_TABLES: dict = {}  # (class, value references -> keys, derived) -> the tables, shared
+
+
+class _NotReal:
+    """The home of a value reference that is not a Real's: set/get through it fail (fmi2Error)."""
+
+    def __getitem__(self, key):
+        raise KeyError("not a Real variable")
+
+    __setitem__ = __getitem__
+
+
+_NOT_REAL = _NotReal()
 
 
 class Slave(Fmi2Slave):
@@ -76,6 +88,8 @@ class Slave(Fmi2Slave):
         super().__init__(**kwargs)
         self._reals: dict[int, str] = {}
         self._derived: set[int] = set()  # value references of outputs refresh() computes
+        self._routes: dict[str, tuple] = {}  # variable name -> (the dict it lives in, its key)
+        self._keys = self._homes = None  # per value reference: key, and the dict holding it
         self._time = 0.0
         self._stale = True  # outputs not yet recomputed for the current inputs, time and state
 
@@ -135,6 +149,27 @@ class Slave(Fmi2Slave):
         for sig in signals.STATE:
             self.output(sig.name, sig.description, sig.unit, derived=sig.name not in state)
 
+    def route(self, name: str, store: dict, key: str | None = None) -> None:
+        """Keep Real variable ``name`` in ``store[key]`` (a dict the model owns, such as a
+        dataclass instance's ``__dict__``) instead of an attribute: set and get then write and
+        read the model's own object, with nothing copied per step."""
+        self._routes[name] = (store, key or name)
+        self._homes = None  # rebuilt at the next set or get
+
+    def _tables(self) -> None:
+        """Per value reference: its key (shared by every instance of the class) and its home."""
+        size = max(self._reals, default=-1) + 1
+        size = max(size, max((v.value_reference for v in self.vars.values()), default=-1) + 1)
+        keys, homes = [None] * size, [_NOT_REAL] * size
+        for vr, name in self._reals.items():
+            store, key = self._routes.get(name, (self.__dict__, name))
+            keys[vr], homes[vr] = key, store
+        shared = (type(self), tuple(keys), frozenset(self._derived))
+        # every instance of a class declares the same variables: share one copy of the tables the
+        # hot path reads (fewer distinct cache lines per instance in large fleets)
+        self._keys, self._derived = _SHARED_TABLES.setdefault(shared, (keys, self._derived))
+        self._homes = homes
+
     def _declare(self, var):
         self.register_variable(var)
         if isinstance(var, Real):
@@ -150,10 +185,7 @@ class Slave(Fmi2Slave):
     def exit_initialization_mode(self):
         self.start()
         self._stale = True
-        # every instance of a class declares the same variables: share one copy of the lookup
-        # tables the hot path reads (fewer distinct cache lines per instance in large fleets)
-        key = (type(self), tuple(self._reals.items()), frozenset(self._derived))
-        self._reals, self._derived = _SHARED_TABLES.setdefault(key, (self._reals, self._derived))
+        self._tables()  # start() may have routed variables to the model's objects
 
     def start(self) -> None:
         """Take the parameters: called once when initialisation ends."""
@@ -173,18 +205,22 @@ class Slave(Fmi2Slave):
         return True
 
     def set_real(self, vrs, values):
-        # a value reference that is not a Real raises KeyError -> fmi2Error
-        attributes, names = self.__dict__, self._reals
+        # a value reference that is not a Real's raises (KeyError, IndexError) -> fmi2Error
+        if self._homes is None:
+            self._tables()
+        homes, keys = self._homes, self._keys
         for vr, value in zip(vrs, values):
-            attributes[names[vr]] = value
+            homes[vr][keys[vr]] = value
         self._stale = True
 
     def get_real(self, vrs):
         if self._stale and not self._derived.isdisjoint(vrs):
             self.refresh()
             self._stale = False
-        attributes, names = self.__dict__, self._reals
-        return [attributes[names[vr]] for vr in vrs]
+        if self._homes is None:
+            self._tables()
+        homes, keys = self._homes, self._keys
+        return [homes[vr][keys[vr]] for vr in vrs]
 
     # -- description -----------------------------------------------------------------------------
     def to_xml(self, model_options=dict()):

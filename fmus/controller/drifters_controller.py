@@ -22,6 +22,8 @@ class Controller(Slave):
             self.input(sig.name, -50.0 if sig.name == "z" else 0.0, f"own {sig.description}",
                        sig.unit)
         broadcast = signals.by_name(signals.BROADCAST)
+        # each neighbour's broadcast inputs live in one Broadcast object, written in place by set
+        self._heard = {side: autonomy.Broadcast() for side in signals.SIDES}
         for side, heard in zip(signals.SIDES, (autonomy.FROM_LEFT, autonomy.FROM_RIGHT)):
             for sig in signals.NEIGHBOUR:
                 self.input(signals.neighbour_input(sig.name, side), 0.0,
@@ -30,6 +32,7 @@ class Controller(Slave):
                 start = autonomy.NEVER if name == "t_surface" else 0.0
                 self.input(signals.neighbour_input(name, side), start,
                            f"{side} neighbour's {broadcast[name].description}", broadcast[name].unit)
+                self.route(signals.neighbour_input(name, side), vars(self._heard[side]), name)
         for sig in signals.CONTROL:
             self.output(sig.name, sig.description, sig.unit)
         for sig in signals.BROADCAST:
@@ -45,24 +48,14 @@ class Controller(Slave):
 
     def start(self):
         self.logic = autonomy.DrifterLogic(Settings.from_parameters(self))
-        self._publish()
-
-    def _neighbour(self, side, names):
-        b = autonomy.Broadcast()
-        for name in names:
-            setattr(b, name, getattr(self, f"{name}_{side}"))
-        return b
+        # the broadcast outputs are the logic's own Broadcast, read in place at every get
+        for name in autonomy.BROADCAST:
+            self.route(name, vars(self.logic.broadcast))
+        self.failure = self.logic.failure
 
     def advance(self, t, dt):
         self.logic.advance(t, dt, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.x_right,
-                           self._neighbour("left", autonomy.FROM_LEFT),
-                           self._neighbour("right", autonomy.FROM_RIGHT))
-        self._publish()
-
-    def _publish(self):
-        b = self.logic.broadcast
-        for name in autonomy.BROADCAST:
-            setattr(self, name, float(getattr(b, name)))
+                           self._heard["left"], self._heard["right"])
         self.failure = self.logic.failure
 
     def refresh(self):
