@@ -31,6 +31,7 @@ fuzz: fmus
 bench: fmus
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/sweep_speedup.py
+	$(BIN)/python benchmarks/floor_before_after.py
 
 readmes: setup  # fmus/<block>/README.md, docs/mission_ranges.md (tests check they are current)
 	$(BIN)/python -m orchestrator.fmu_readme

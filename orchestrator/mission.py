@@ -13,7 +13,7 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from . import physics
+from fmus.model import vehicle
 
 
 class MissionError(ValueError):
@@ -36,7 +36,7 @@ class DrifterModel:
 
     @property
     def model_id(self) -> int:
-        return physics.MODELS[self.model]
+        return vehicle.MODELS[self.model]
 
 
 @dataclass(frozen=True)
@@ -181,8 +181,8 @@ RANGES: dict[str, Range] = {
                                 lo_open=True),
     "mission.noise": Range(0.0, 1.0, "1", "a fraction of each signal's scale (1: noise as "
                            "large as the signal)"),
-    "mission.seed": Range(0, 21000, "1", "each controller's FMI Integer seed is "
-                          "seed * 100003 + drifter index, which must fit 32 bits"),
+    "mission.seed": Range(0, 2**31 - 1, "1", "a 32-bit seed: the controllers get it as an "
+                          "FMI Integer (seed * 100003 + drifter index, wrapped)"),
     "mission.z1": Range(-11000.0, 0.0, "m", "inside the water column (-H, 0), not mid-depth",
                         lo_open=True, hi_open=True),
     "mission.z2": Range(-11000.0, 0.0, "m", "inside the water column (-H, 0), away from z1 and "
@@ -280,8 +280,8 @@ def _section(name: str, table) -> object:
 
 def _validate(m: Mission) -> None:
     w = m.wave
-    if m.drifter.model not in physics.MODELS:
-        raise MissionError(f"drifter.model: expected one of {sorted(physics.MODELS)}, "
+    if m.drifter.model not in vehicle.MODELS:
+        raise MissionError(f"drifter.model: expected one of {sorted(vehicle.MODELS)}, "
                            f"got {_show(m.drifter.model)}")
     if m.drifter.model == "drag" and not m.drifter.cd_over_m > 0:
         raise MissionError(f"drifter.cd_over_m: the drag model needs cd_over_m > 0, "
@@ -355,11 +355,12 @@ def _drifters(rows) -> tuple[Start, ...]:
 
 
 def _block_fmu(where: str, name: str, base: Path) -> Path:
-    """A path to an FMU file (relative to the mission), or one of this project's block names."""
+    """A path to an FMU file (relative to the mission), or one of this project's block names (its
+    path in build/fmus; parsing builds nothing: the run builds it if needed, cosim.blocks_for)."""
     from . import build
 
     if not name.endswith(".fmu") and name in build.ALL_BLOCKS:
-        return build.ensure_built(blocks=(name,))[name]
+        return build.fmu_path(name)
     try:
         fmu = (base / name).resolve()
         found = fmu.is_file()
