@@ -257,6 +257,8 @@ def _archive_problems(path: Path, md, binary: str, members) -> list[str]:
             if not data.startswith(magic):
                 problems.append(f"{binary}: not a shared library for this platform "
                                 f"(starts with {data[:4]!r})")
+            elif data.startswith(b"\x7fELF"):
+                problems += [f"{binary}: {p}" for p in _elf_problems(data)]
             guids = {g.decode().lower() for g in _GUID.findall(data)}
             want = md.guid.strip("{}").lower() if md.guid else ""
             if guids and want not in guids:
@@ -270,6 +272,37 @@ def _archive_problems(path: Path, md, binary: str, members) -> list[str]:
     except Exception as exc:  # noqa: BLE001 - zlib.error and kin: a damaged archive
         problems.append(f"archive cannot be read ({type(exc).__name__}: {exc})")
     return problems
+
+
+def _elf_problems(data: bytes) -> list[str]:
+    """A cut or damaged ELF file: dlopen maps its segments and the process dies by SIGBUS when
+    one lies beyond the end of the file, so check the headers' extents first."""
+    import struct
+
+    if len(data) < 64 or data[4] not in (1, 2) or data[5] not in (1, 2):
+        return ["not a valid ELF file (header cut short or unknown class)"]
+    wide, end = data[4] == 2, "<" if data[5] == 1 else ">"
+    try:
+        if wide:
+            phoff, shoff = struct.unpack_from(end + "QQ", data, 32)
+            phentsize, phnum, shentsize, shnum = struct.unpack_from(end + "HHHH", data, 54)
+        else:
+            phoff, shoff = struct.unpack_from(end + "II", data, 28)
+            phentsize, phnum, shentsize, shnum = struct.unpack_from(end + "HHHH", data, 42)
+        if phoff + phnum * phentsize > len(data) or shoff + shnum * shentsize > len(data):
+            return [f"ELF headers beyond the end of the file ({len(data)} bytes): cut short?"]
+        for i in range(phnum):
+            at = phoff + i * phentsize
+            if wide:
+                _, _, offset, _, _, filesz = struct.unpack_from(end + "IIQQQQ", data, at)
+            else:
+                _, offset, _, _, filesz = struct.unpack_from(end + "IIIII", data, at)
+            if offset + filesz > len(data):
+                return [f"ELF segment {i} ends at byte {offset + filesz}, beyond the end of the "
+                        f"file ({len(data)} bytes): cut short?"]
+    except struct.error:
+        return ["not a valid ELF file (headers cut short)"]
+    return []
 
 
 def _pythonfmu_problems(z: zipfile.ZipFile, members) -> list[str]:

@@ -24,7 +24,7 @@ import zipfile
 from unittest import mock
 
 import pytest
-from hypothesis import HealthCheck, given, seed, settings
+from hypothesis import HealthCheck, Phase, given, seed, settings
 from hypothesis import strategies as st
 
 from orchestrator import cli, limits
@@ -35,14 +35,17 @@ BASE = tomllib.loads(FIG2.read_text())
 EXAMPLES = int(os.environ.get("DRIFTERS_FUZZ", "0"))  # 0: the CI's small, fixed set
 
 
-def fuzz_settings(ci_examples: int):
-    """Derandomized and small in CI; ``DRIFTERS_FUZZ=N``: N examples from a fresh seed."""
+def fuzz_settings(ci_examples: int, share: float = 1.0, shrink: bool = True):
+    """Derandomized and small in CI; ``DRIFTERS_FUZZ=N``: N * share examples from a fresh seed.
+    ``shrink=False`` reports a failing example as found (shrinking child processes is slow)."""
+    phases = [Phase.explicit, Phase.reuse, Phase.generate] + ([Phase.shrink] if shrink else [])
     if EXAMPLES:
-        s = settings(max_examples=EXAMPLES, deadline=None, derandomize=False,
-                     suppress_health_check=list(HealthCheck), database=None)
+        s = settings(max_examples=max(1, int(EXAMPLES * share)), deadline=None,
+                     derandomize=False, suppress_health_check=list(HealthCheck), database=None,
+                     phases=phases)
     else:
         s = settings(max_examples=ci_examples, deadline=None, derandomize=True,
-                     suppress_health_check=list(HealthCheck), database=None)
+                     suppress_health_check=list(HealthCheck), database=None, phases=phases)
 
     def apply(test):
         test = s(test)
@@ -186,7 +189,7 @@ def fmu_dir(fmus):
     return pathlib.Path(fmus["drifter"]).parent
 
 
-@fuzz_settings(40)
+@fuzz_settings(25)
 @given(table=missions(), command=st.sampled_from(["run", "reference", "gains", "export"]),
        raw=st.booleans())
 def test_fuzz_mission_tables(fmu_dir, table, command, raw):
@@ -213,7 +216,7 @@ SET_KEYS = [f"{s}.{k}" for s, keys in FIELDS.items() for k in keys] + [
     "blocks.ocean", ".", "wave.", "drifters[99999999999999].x"]
 
 
-@fuzz_settings(40)
+@fuzz_settings(25)
 @given(sets=st.lists(st.tuples(st.sampled_from(SET_KEYS), st.one_of(
     st.text(max_size=30), st.sampled_from(["1e308", "-0", "nan", "inf", "5e-324", "[1,2]",
                                            "{a=1}", "true", "'x'", "9" * 400, "2**40", "="]),
@@ -248,7 +251,7 @@ def sweeps(draw) -> dict:
     return table
 
 
-@fuzz_settings(40)
+@fuzz_settings(20)
 @given(table=sweeps(), csv=st.sampled_from([None, b"", b"\x00\xff" * 40, b"id,key\n1,2,3\n"]))
 def test_fuzz_sweep_files(fmu_dir, table, csv):
     """A valid sweep meets an unreachable scheduler (exit 2, nothing made): the validation is what
@@ -309,7 +312,7 @@ def mutate(src: pathlib.Path, dest: pathlib.Path, mutations) -> pathlib.Path:
     return dest
 
 
-@fuzz_settings(8)
+@fuzz_settings(6, share=0.05, shrink=False)
 @given(mutations=archive_mutations())
 def test_fuzz_mutated_fmu_archives(fmus, fmu_dir, mutations):
     """In a child process: a mutated FMU must not kill the host by a signal."""

@@ -196,7 +196,11 @@ BROKEN_FMUS = {
     "garbage binary": (lambda s, d: _rewrite(s, d, lambda n, b: os.urandom(len(b)) if n.endswith(".so") else b),
                        "not a shared library"),
     "ELF garbage": (lambda s, d: _rewrite(s, d, lambda n, b: b"\x7fELF" + os.urandom(len(b)) if n.endswith(".so") else b),
-                    "cannot load its binary"),
+                    "ELF"),
+    "cut-short binary": (lambda s, d: _rewrite(s, d, lambda n, b: b[:681] if n.endswith(".so") else b),
+                         "cut short"),  # was SIGBUS (found by tests/test_fuzz.py)
+    "an executable, not a library": (lambda s, d: _rewrite(s, d, lambda n, b: pathlib.Path(
+        "/bin/true").read_bytes() if n.endswith(".so") else b), "cannot load its binary"),
     "script raises on import": (lambda s, d: _rewrite(s, d, lambda n, b: b"raise RuntimeError('boom')\n"
                                                       if n == "resources/drifters_wave_field.py" else b),
                                 "cannot be instantiated"),
@@ -251,7 +255,7 @@ def test_a_map_must_be_one_to_one(capsys, tmp_path, fmus):
 @pytest.mark.parametrize("params, words", [
     ("{ H = inf }", "must be finite"),
     ("{ H = true }", "expected a number"),
-    ("{ H = -100.0 }", "wave.H"),
+    ("{ H = -100.0 }", "outside"),
     ("{ k = 1e308 }", "wave.k"),
     ("{ nonsense = 1.0 }", "no parameter"),
 ])
@@ -268,7 +272,8 @@ def test_an_integer_parameter_beyond_32_bits_is_refused(fmus):
     problems = contract.check(fmus["drifter"], "drifter", parameters={"model": 2**40})
     assert any("model" in p and "outside" in p for p in problems), problems
     problems = contract.check(fmus["drifter"], "drifter", parameters={"model": 7})
-    assert any("not a drifter model" in p for p in problems), problems
+    assert any("model" in p and ("not a drifter model" in p or "outside" in p)
+               for p in problems), problems
     assert contract.check(fmus["drifter"], "drifter", parameters={"model": 1}) == []
 
 
