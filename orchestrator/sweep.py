@@ -180,12 +180,12 @@ def load(path: str | Path, allow_long: bool = False) -> Sweep:
     count, seed = random.pop("count", None), random.pop("seed", 0)
     draws_spec = {key: _distribution(f"{path}: random.{key}", spec) for key, spec in _flatten(
         random, leaf=lambda v: not isinstance(v, dict) or set(v) & set(DISTRIBUTIONS)).items()}
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        raise SweepError(f"{path}: random.seed: expected an integer in [0, 2^63), "
+                         f"got {mission_mod._show(seed)}")
     if draws_spec or count is not None:
         if isinstance(count, bool) or not isinstance(count, int) or count <= 0 or count > 2**62:
             raise SweepError(f"{path}: random.count: expected a positive integer, got {count!r}")
-        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
-            raise SweepError(f"{path}: random.seed: expected an integer in [0, 2^63), "
-                             f"got {mission_mod._show(seed)}")
         if not draws_spec:
             raise SweepError(f"{path}: random: no key to draw (e.g. \"wave.phi\" = "
                              f"{{uniform = [0, 6.28]}})")
