@@ -1,6 +1,6 @@
 """`make bench`: what the co-simulation master costs, as ratios against baselines timed in the same run.
 
-    python benchmarks/run.py [--repeats R] [--fleet-stop S] [--only fig2|fleet] [--no-write]
+    python benchmarks/run.py [--repeats R] [--fleet-stop S] [--only fig2|fleet|whole] [--no-write]
 
 Fig. 2 (the whole 1500 s mission, 4 drifters, 12 FMU instances): microseconds per FMU step
 (wall time of the stepping loop / doStep calls) of our master, against
@@ -18,6 +18,10 @@ the Fig. 2 wave for a short stop time: us per FMU step, set-up time per instance
 measurement, after a warm-up run).  The set-up is also timed as the first one of a fresh process
 (``--first-setup-worker``: imports of fmpy and the FMUs' modules included), and inside a real
 ``drifters run examples/fig2.toml`` (``benchmarks/first_setup.py``).
+
+The whole process: ``drifters run examples/fig2_rendezvous.toml`` in a fresh process, with its
+plots and with ``--no-plots``: process wall / stepping wall (the summary's ``wall_s``), the
+target of issue 13 (<= 1.25), with the load average of each repeat.
 
 Every figure is the median over R repeats, and the repeats are interleaved (a, ours, b, c, ... then
 again) so that load on the shared machine hits all of them alike.  Results go to
@@ -54,6 +58,7 @@ TARGETS = {
     "speedup_vs_naive_min": 1.5,
     "fleet_256_over_4_max": 1.3,
     "setup_ms_per_instance_max": 2.0,
+    "whole_over_stepping_max": 1.25,
 }
 
 
@@ -283,6 +288,62 @@ def bench_fig2(fmus, repeats: int) -> dict:
     return out
 
 
+# -- the whole process -----------------------------------------------------------------------------
+
+def _cli_run(args: list[str]) -> dict:
+    """One ``drifters run FIG2 ARGS`` in a fresh process: its wall clock, its stepping wall (the
+    summary's wall_s) and the CPU of it and its children (the plot process)."""
+    import resource
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="drifters_whole_") as out:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(FIG2), "--out", out,
+                        *args], check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        stepping = json.loads((pathlib.Path(out) / "summary.json").read_text())["wall_s"]
+        pngs = sorted(p.name for p in pathlib.Path(out).glob("*.png"))
+    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    return {"wall_s": wall, "stepping_s": stepping, "ratio": wall / stepping, "cpu_s": cpu,
+            "pngs": pngs}
+
+
+def bench_whole(repeats: int) -> dict:
+    """``drifters run examples/fig2_rendezvous.toml``: wall of the whole process / stepping wall,
+    with the plots (drawn by the plot process, overlapping the run) and with --no-plots, plus
+    the bare start-up (``drifters --version``: interpreter and the CLI's imports)."""
+    rows = []
+    for rep in range(repeats):  # interleaved, as everywhere here
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "orchestrator.cli", "--version"], check=True,
+                       cwd=ROOT, stdout=subprocess.DEVNULL)
+        startup = time.perf_counter() - t0
+        row = {"plots": _cli_run([]), "no_plots": _cli_run(["--no-plots"]),
+               "startup_s": startup, "load": os.getloadavg()[0]}
+        assert len(row["plots"]["pngs"]) == 3 and not row["no_plots"]["pngs"], row
+        rows.append(row)
+        print(f"  whole run repeat {rep + 1}/{repeats}: {row['plots']['wall_s']:.2f} s, "
+              f"stepping {row['plots']['stepping_s']:.2f} s (ratio {row['plots']['ratio']:.3f});"
+              f" --no-plots {row['no_plots']['wall_s']:.2f} s / {row['no_plots']['stepping_s']:.2f}"
+              f" s (ratio {row['no_plots']['ratio']:.3f}); start-up {startup:.2f} s; load "
+              f"{row['load']:.1f}", flush=True)
+    med = lambda f: statistics.median(f(r) for r in rows)  # noqa: E731
+    return {
+        "mission": FIG2.name,
+        "whole_over_stepping": med(lambda r: r["plots"]["ratio"]),
+        "whole_over_stepping_no_plots": med(lambda r: r["no_plots"]["ratio"]),
+        "wall_s": med(lambda r: r["plots"]["wall_s"]),
+        "stepping_s": med(lambda r: r["plots"]["stepping_s"]),
+        "no_plots_wall_s": med(lambda r: r["no_plots"]["wall_s"]),
+        "plots_cpu_s": med(lambda r: r["plots"]["cpu_s"] - r["no_plots"]["cpu_s"]),
+        "startup_s": med(lambda r: r["startup_s"]),
+        "load_average_during": [r["load"] for r in rows],
+        "runs": rows,
+    }
+
+
 # -- fleet scaling ---------------------------------------------------------------------------------
 
 def fleet_mission(n: int, stop_time: float) -> mission.Mission:
@@ -417,8 +478,12 @@ def machine() -> dict:
             "load_average_at_start": os.getloadavg()}
 
 
-def targets(fig2: dict | None, fleet: dict | None) -> dict:
+def targets(fig2: dict | None, fleet: dict | None, whole: dict | None = None) -> dict:
     out = {}
+    if whole:
+        r = whole["whole_over_stepping"]
+        out["whole process / stepping (fig2_rendezvous, plots) <= 1.25"] = {
+            "value": r, "holds": r <= TARGETS["whole_over_stepping_max"]}
     if fig2:
         us = fig2["us_per_fmu_step"]["ours"]
         out["fig2_us_per_fmu_step <= 15"] = {"value": us,
@@ -442,7 +507,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--fleet-stop", type=float, default=50.0)
-    ap.add_argument("--only", choices=("fig2", "fleet"))
+    ap.add_argument("--only", choices=("fig2", "fleet", "whole"))
     ap.add_argument("--no-write", action="store_true", help="print only, keep results.json")
     ap.add_argument("--fleet-worker", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--first-setup-worker", type=int, help=argparse.SUPPRESS)
@@ -456,7 +521,10 @@ def main() -> None:
 
     fmus = build.ensure_built()
     result = {"machine": machine(), "repeats": args.repeats, "targets": TARGETS}
-    fig2 = fleet = None
+    fig2 = fleet = whole = None
+    if args.only in (None, "whole"):
+        print("Fig. 2 rendezvous, the whole `drifters run` process:", flush=True)
+        whole = result["whole"] = bench_whole(args.repeats)
     if args.only in (None, "fig2"):
         print("Fig. 2 mission, whole run:", flush=True)
         fig2 = result["fig2"] = bench_fig2(fmus, args.repeats)
@@ -464,7 +532,7 @@ def main() -> None:
         print(f"Fleet scaling, stop_time = {args.fleet_stop:g} s:", flush=True)
         fleet = result["fleet"] = bench_fleet(args.repeats, args.fleet_stop)
     result["machine"]["load_average_at_end"] = os.getloadavg()
-    result["checks"] = targets(fig2, fleet)
+    result["checks"] = targets(fig2, fleet, whole)
 
     print()
     if fig2:
@@ -478,6 +546,11 @@ def main() -> None:
               f"ours / reference = {r['ours_over_reference']:.3f}; "
               f"set-up {fig2['setup_ms_per_instance']:.2f} ms per instance; ecos: "
               f"{fig2['ecos'] or fig2['ecos_note']}")
+    if whole:
+        print(f"drifters run {whole['mission']}: whole process {whole['wall_s']:.2f} s / stepping "
+              f"{whole['stepping_s']:.2f} s = {whole['whole_over_stepping']:.3f} (--no-plots "
+              f"{whole['whole_over_stepping_no_plots']:.3f}); start-up {whole['startup_s']:.2f} s, "
+              f"plots {whole['plots_cpu_s']:.2f} s CPU; load {whole['load_average_during']}")
     if fleet:
         for n, row in fleet["sizes"].items():
             print(f"  N={n:>4}: {row['us_per_fmu_step']:.2f} us per FMU step, set-up "
@@ -494,12 +567,13 @@ def main() -> None:
     if not args.no_write:
         path = ROOT / "benchmarks" / "results.json"
         previous = json.loads(path.read_text()) if path.exists() else {}
-        if args.only:  # keep the other part's figures, with their own machine
-            other = "fleet" if args.only == "fig2" else "fig2"
-            if previous.get(other):
-                result[other] = previous[other]
-                result[f"{other}_machine"] = previous.get(f"{other}_machine", previous["machine"])
-                result["checks"] = {**previous.get("checks", {}), **result["checks"]}
+        if args.only:  # keep the other parts' figures, with their own machine
+            for other in {"fig2", "fleet", "whole"} - {args.only}:
+                if previous.get(other):
+                    result[other] = previous[other]
+                    result[f"{other}_machine"] = previous.get(f"{other}_machine",
+                                                              previous["machine"])
+            result["checks"] = {**previous.get("checks", {}), **result["checks"]}
         if "sweep" in previous:  # benchmarks/sweep_speedup.py's part, if it ran
             result["sweep"] = previous["sweep"]
             result["checks"] = {**result["checks"], **{k: v for k, v in previous["checks"].items()

@@ -4,7 +4,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import logging
 import sys
+import time
 from pathlib import Path
 
 from . import build as fmu_build
@@ -24,6 +26,51 @@ def _fail(message: str, code: int = EXIT_BAD_INPUT) -> int:
 
 def _load(args) -> mission_mod.Mission:
     return mission_mod.load(args.mission, args.set or [])
+
+
+def _out(args, name: str) -> Path:
+    """--out, or results/<name> (in the current directory) by default."""
+    if args.out is None:
+        args.out = str(Path("results") / name)
+    return Path(args.out)
+
+
+class _Lower(logging.Formatter):
+    """'drifters: warning: ...', as the rest of the command's lines."""
+
+    def format(self, record):
+        record.levelname = record.levelname.lower()
+        return super().format(record)
+
+
+def _verbosity(args) -> None:
+    """-v / -q -> the level of the ``drifters`` loggers (warnings by default) on stderr."""
+    level = {-2: logging.CRITICAL, -1: logging.ERROR, 0: logging.WARNING, 1: logging.INFO}.get(
+        max(-2, min(2, args.verbose - args.quiet)), logging.DEBUG)
+    root = logging.getLogger("drifters")
+    root.setLevel(level)
+    if not root.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(_Lower("drifters: %(levelname)s: %(message)s"))
+        root.addHandler(handler)
+    if getattr(args, "fmi_logging", None):
+        from .fmi_logging import LOGGER, to_stream_or_file
+
+        fmi = logging.getLogger(LOGGER)
+        fmi.setLevel(logging.DEBUG)  # everything the FMUs say goes to the chosen place only
+        fmi.propagate = False
+        for old in list(fmi.handlers):  # an earlier main() in this process
+            fmi.removeHandler(old)
+            old.close()
+        fmi.addHandler(to_stream_or_file(args.fmi_logging))
+
+
+log = logging.getLogger("drifters")
+_T0 = time.perf_counter()  # the CLI's import: -v reports each stage's end from here
+
+
+def _stage(what: str) -> None:
+    log.info("%s at %.3f s", what, time.perf_counter() - _T0)
 
 
 def _gain_report(mission) -> dict:
@@ -54,24 +101,47 @@ def _recorder(mission, source: str, args):
     return Recorder(mission, source, [sink], keep=PLOT_BUDGET_BYTES), sink.path
 
 
+def _plotter(args, mission):
+    """The plot process, started before the run so it draws while the run steps (or None)."""
+    if args.no_plots:
+        return None
+    from .observers.plot_process import PlotProcess
+
+    try:
+        return PlotProcess(mission, Path(args.out), animate=args.animate)
+    except OSError as exc:  # no child process here: draw in this one after the run
+        log.info("plotting in the main process (%s)", exc)
+        return False
+
+
 def _finish(results, out: Path, trajectories: Path, extra: dict | None = None,
-            animate: bool = False) -> int:
-    """summary.json and plots (not after Ctrl-C: leave quickly), then the closing line."""
-    from .observers import plots, writers
+            plotter=None, animate: bool = False) -> int:
+    """summary.json, then the plots (not after Ctrl-C: leave quickly), then the closing line."""
+    from .observers import writers
 
     summary = results.summary()
     if extra:
         summary.update(extra)
     writers.write_summary(summary, out / "summary.json")
     if results.interrupted:
+        if plotter:
+            plotter.abandon()
         return _fail(f"interrupted at t = {summary['t_end_s']:g} s; {results.rows} records kept "
                      f"in {trajectories}", EXIT_INTERRUPTED)
-    if results.rows:
-        plots.all_plots(results, out)
-        if animate:
-            from .observers.animation import animate as write_gif
+    _stage(f"run ended (stepping {results.wall_s:.3f} s), summary written")
+    if plotter is not None:
+        if not results.rows:
+            problems = plotter.abandon() if plotter else None
+        elif plotter:
+            problems = plotter.finish(results)
+        else:
+            from .observers.plot_process import draw
 
-            write_gif(results, out / "mission.gif")
+            draw(("mission", results.mission, str(out), animate), results)
+            problems = []
+        for line in problems or []:
+            log.warning(line)
+        _stage("plots written")
     if results.error:
         return _fail(f"run stopped: {results.error}; {results.rows} records kept in "
                      f"{trajectories}", EXIT_RUN_FAILED)
@@ -105,18 +175,28 @@ def cmd_run(args) -> int:
     from .observers.progress import progress_bar
 
     mission = _load(args)
+    _out(args, mission.name)
     gains = _gain_report(mission)
     if not gains["satisfied"]:
-        print(f"drifters: warning: gains do not satisfy Theorem {gains['theorem']} "
-              f"(A = {gains['A']:g} <= A_max = {gains['A_max']:.4g}, C = {gains['C']:g} >= "
-              f"C_min = {gains['C_min']:.4g} needed); running anyway", file=sys.stderr)
+        log.warning(f"gains do not satisfy Theorem {gains['theorem']} (A = {gains['A']:g} <= "
+                    f"A_max = {gains['A_max']:.4g}, C = {gains['C']:g} >= C_min = "
+                    f"{gains['C_min']:.4g} needed); running anyway")
     fmus = fmu_build.ensure_built(Path(args.fmu_dir)) if args.fmu_dir else None
     recorder, path = _recorder(mission, "co-simulation", args)
-    with deferred_sigint() as requested, \
-            progress_bar(mission.simulation.n_steps, mission.name) as update:
-        recorder.should_stop = requested
-        results = cosim.simulate(mission, fmus, progress=update, recorder=recorder)
-    return _finish(results, Path(args.out), path, {"gains": gains}, animate=args.animate)
+    plotter = _plotter(args, mission)
+    _stage("mission loaded, plot process started")
+    fmi_logger = logging.getLogger("drifters.fmi") if args.fmi_logging else None
+    try:
+        with deferred_sigint() as requested, \
+                progress_bar(mission.simulation.n_steps, mission.name) as update:
+            recorder.should_stop = requested
+            results = cosim.simulate(mission, fmus, progress=update, recorder=recorder,
+                                     fmi_logger=fmi_logger)
+    except BaseException:
+        if plotter:
+            plotter.abandon()
+        raise
+    return _finish(results, Path(args.out), path, {"gains": gains}, plotter, args.animate)
 
 
 def cmd_reference(args) -> int:
@@ -125,12 +205,19 @@ def cmd_reference(args) -> int:
     from .observers.progress import progress_bar
 
     mission = _load(args)
+    _out(args, f"{mission.name}-reference")
     recorder, path = _recorder(mission, reference.source(mission), args)
-    with deferred_sigint() as requested, \
-            progress_bar(mission.simulation.n_steps, f"{mission.name} (reference)") as update:
-        recorder.should_stop = requested
-        results = reference.simulate(mission, progress=update, recorder=recorder)
-    return _finish(results, Path(args.out), path, animate=args.animate)
+    plotter = _plotter(args, mission)
+    try:
+        with deferred_sigint() as requested, \
+                progress_bar(mission.simulation.n_steps, f"{mission.name} (reference)") as update:
+            recorder.should_stop = requested
+            results = reference.simulate(mission, progress=update, recorder=recorder)
+    except BaseException:
+        if plotter:
+            plotter.abandon()
+        raise
+    return _finish(results, Path(args.out), path, plotter=plotter, animate=args.animate)
 
 
 def cmd_sweep(args) -> int:
@@ -139,7 +226,7 @@ def cmd_sweep(args) -> int:
     plan = sweep.load(args.sweep)  # every mission validated before anything starts
     if args.workers is not None and args.workers < 1:
         return _fail(f"--workers: must be >= 1, got {args.workers}")
-    out = Path(args.out)
+    out = _out(args, plan.path.stem)
     fmus = fmu_build.ensure_built(Path(args.fmu_dir) if args.fmu_dir else fmu_build.DEFAULT_DIR)
     with contextlib.ExitStack() as stack:
 
@@ -152,7 +239,8 @@ def cmd_sweep(args) -> int:
         except KeyboardInterrupt:
             return _fail(f"interrupted; finished rows are in {out / 'sweep.csv'}",
                          EXIT_INTERRUPTED)
-    sweep.plot(plan, outcome.rows, out / "sweep.png")
+    if not args.no_plots:
+        sweep.plot(plan, outcome.rows, out / "sweep.png")
     ours = [r for r in outcome.rows if r["key"] in {p.key for p in plan.points}]
     failed = sum(1 for r in ours if r["error"])
     converged = sum(1 for r in ours if r["converged"] == "True")
@@ -201,36 +289,79 @@ def cmd_gains(args) -> int:
     return 0
 
 
+def cmd_guide(args) -> int:
+    from . import guide
+
+    if args.topic is None:
+        print("guides: " + ", ".join(guide.topics()) + "  (drifters guide TOPIC)")
+        return 0
+    try:
+        print(guide.text(args.topic), end="")
+    except KeyError:
+        return _fail(f"guide {args.topic!r}: no such guide (known: {', '.join(guide.topics())})")
+    return 0
+
+
+def _version() -> str:
+    from . import __version__
+
+    return f"drifters {__version__}"
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="drifters", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=_version())
+
+    def verbosity(sp, default):  # -v / -q before or after the command
+        sp.add_argument("-v", "--verbose", action="count", default=default,
+                        help="more messages (repeatable)")
+        sp.add_argument("-q", "--quiet", action="count", default=default,
+                        help="fewer messages: errors only (repeatable)")
+
+    verbosity(p, 0)
     sub = p.add_subparsers(dest="command", required=True)
+    _add_parser = sub.add_parser
+
+    def add_parser(*a, **kw):
+        sp = _add_parser(*a, **kw)
+        verbosity(sp, argparse.SUPPRESS)
+        return sp
+
+    sub.add_parser = add_parser
 
     def mission_args(sp):
         sp.add_argument("mission", help="mission file (TOML)")
         sp.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
                         help="override a mission value (repeatable)")
 
-    def output_args(sp):
-        sp.add_argument("--out", required=True, help="output directory")
+    def output_args(sp, default):
+        sp.add_argument("--out", help=f"output directory (default: results/{default})")
         sp.add_argument("--format", choices=("csv", "netcdf"), default="csv",
                         help="trajectories.csv (default) or trajectories.nc (CF-1.11 trajectories)")
+        sp.add_argument("--no-plots", action="store_true",
+                        help="no figures (batch runs): trajectories, summary.json only")
 
     sp = sub.add_parser("run", help="co-simulate a mission on the FMUs")
     mission_args(sp)
-    output_args(sp)
+    output_args(sp, "<mission name>")
     sp.add_argument("--fmu-dir", help="directory of the FMUs (default: build/fmus, built if needed)")
     sp.add_argument("--animate", action="store_true", help="also write mission.gif")
+    sp.add_argument("--fmi-logging", nargs="?", const="-", metavar="FILE",
+                    help="turn the FMUs' logging on; their messages go to FILE (default or '-': "
+                         "stderr)")
     sp.set_defaults(func=cmd_run)
 
     sp = sub.add_parser("reference", help="integrate the mission monolithically (no FMI)")
     mission_args(sp)
-    output_args(sp)
+    output_args(sp, "<mission name>-reference")
     sp.add_argument("--animate", action="store_true", help="also write mission.gif")
     sp.set_defaults(func=cmd_reference)
 
     sp = sub.add_parser("sweep", help="run a grid / Monte Carlo ensemble of missions on Dask")
     sp.add_argument("sweep", help="sweep file (TOML): base mission, [grid] and/or [random]")
-    sp.add_argument("--out", required=True, help="output directory (sweep.csv, sweep.png)")
+    sp.add_argument("--out", help="output directory (sweep.csv, sweep.png; default: "
+                                  "results/<sweep file name>)")
+    sp.add_argument("--no-plots", action="store_true", help="no sweep.png")
     sp.add_argument("--scheduler", metavar="ADDRESS",
                     help="an existing dask-distributed scheduler (default: a local cluster)")
     sp.add_argument("--workers", type=int, metavar="N",
@@ -255,6 +386,11 @@ def parser() -> argparse.ArgumentParser:
     mission_args(sp)
     sp.add_argument("--json", action="store_true", help="print JSON")
     sp.set_defaults(func=cmd_gains)
+
+    sp = sub.add_parser("guide", help="print a guide shipped with the package (mission file, "
+                                      "outputs)")
+    sp.add_argument("topic", nargs="?", help="mission, outputs (default: list them)")
+    sp.set_defaults(func=cmd_guide)
     return p
 
 
@@ -263,6 +399,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
+        _verbosity(args)
         return args.func(args)
     except KeyboardInterrupt:  # outside a run (set-up, plots): nothing half-written to keep
         return _fail("interrupted", EXIT_INTERRUPTED)

@@ -35,12 +35,13 @@ def mission_over(phase: np.ndarray) -> str | None:
 
 
 def simulate(mission: Mission, fmus: dict[str, Path] | None = None, progress=None,
-             recorder: Recorder | None = None) -> Results:
+             recorder: Recorder | None = None, fmi_logger=None) -> Results:
     """Co-simulate the mission on the FMUs; the run ends at stop_time, when every drifter has
     surfaced, or when an estimator fails (the error says which drifter and why).
 
     Records go to ``recorder`` (default: all kept in memory); it is closed here however the run
     ends, so its files hold every record made, also after a fault or a KeyboardInterrupt.
+    ``fmi_logger`` (a ``logging.Logger``) turns FMI logging on and receives the FMUs' messages.
     """
     system = system_mod.build(mission)
     recorder = recorder or Recorder(mission, "co-simulation")
@@ -52,7 +53,7 @@ def simulate(mission: Mission, fmus: dict[str, Path] | None = None, progress=Non
         return outcome["why"]
 
     sim = mission.simulation
-    master = Master(system, blocks_for(mission, fmus))
+    master = Master(system, blocks_for(mission, fmus), fmi_logger=fmi_logger)
     error, interrupted, started = "stopped by an unexpected error", False, time.perf_counter()
     try:
         try:

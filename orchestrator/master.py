@@ -185,16 +185,24 @@ class _Instance:
         self.do_step = raw.fmi2DoStep
         self.component = None  # ctypes.c_void_p once instantiated
 
-    def instantiate(self) -> None:
-        self.slave.instantiate()
+    def instantiate(self, callbacks=None) -> None:
+        """With ``callbacks`` (``fmi_logging.callbacks``), logging on and messages to them."""
+        if callbacks is None:
+            self.slave.instantiate()
+        else:
+            self.slave.instantiate(callbacks=callbacks, loggingOn=True)
         self.component = ctypes.c_void_p(self.slave.component)
         self.alive = True
 
 
 class Master:
-    """Runs a System on FMUs: ``Master(system, {role: Block or fmu_path}).run(...)``."""
+    """Runs a System on FMUs: ``Master(system, {role: Block or fmu_path}).run(...)``.
 
-    def __init__(self, system: System, fmus: dict):
+    ``fmi_logger`` (a ``logging.Logger``) turns the FMUs' logging on and receives their messages
+    (``fmi_logging.py``); without it the instances get fmpy's default callbacks, logging off.
+    """
+
+    def __init__(self, system: System, fmus: dict, fmi_logger=None):
         self.system = system
         self.blocks = {role: b if isinstance(b, Block) else Block(Path(b))
                        for role, b in fmus.items()}
@@ -202,6 +210,11 @@ class Master:
         self.instances: dict[str, _Instance] = {}
         self.steps_done = 0
         self.t = 0.0  # the communication point being worked on
+        self._callbacks = None
+        if fmi_logger is not None:
+            from .fmi_logging import callbacks
+
+            self._callbacks = callbacks(fmi_logger)  # alive as long as the master
 
     # -- set-up ----------------------------------------------------------------------------------
     def setup(self, start_time: float, stop_time: float) -> None:
@@ -213,7 +226,7 @@ class Master:
                 self.instances[inst.name] = _Instance(inst.name, self.images[inst.role])
             for inst in self.system.instances:
                 live = self.instances[inst.name]
-                live.instantiate()
+                live.instantiate(self._callbacks)
                 self._initialise(live, self._parameters(inst, live.image), start_time, stop_time)
         finally:
             # pythonfmu prepends its resources folder at every instantiation: keep one of each

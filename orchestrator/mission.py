@@ -13,6 +13,7 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from . import fleet as fleet_mod
 from . import physics
 
 
@@ -128,7 +129,7 @@ class Mission:
 _SECTIONS = {"wave": Wave, "drifter": DrifterModel, "controller": Controller,
              "simulation": Simulation, "mission": Plan}
 _FIELDS = {"mission": "plan"}  # section name -> Mission field, where they differ
-_TOP_LEVEL = set(_SECTIONS) | {"drifters", "name", "blocks"}
+_TOP_LEVEL = set(_SECTIONS) | {"drifters", "fleet", "name", "blocks"}
 
 
 def _number(section: str, key: str, value) -> float:
@@ -187,7 +188,8 @@ def _validate(m: Mission) -> None:
     _positive("controller", m.controller, "A", "C", "M", "epsilon")
     if m.controller.A * (1 + m.controller.epsilon) >= 1:
         raise MissionError(f"controller.A: must be < 1/(1 + epsilon) = "
-                           f"{1 / (1 + m.controller.epsilon):.4g} so |w| < 1 (ERRATA 7), "
+                           f"{1 / (1 + m.controller.epsilon):.4g} so |w| < 1 (why: `drifters guide "
+                           f"mission`, controller), "
                            f"got {m.controller.A!r}")
     s = m.simulation
     _positive("simulation", s, "step", "stop_time", "record_interval", "tolerance",
@@ -217,7 +219,8 @@ def _validate(m: Mission) -> None:
         raise MissionError(f"mission.z2: must differ from z1 (and from its mirror image about "
                            f"mid-depth, -H - z1), got z1 = {p.z1!r}, z2 = {p.z2!r}")
     if len(m.drifters) < 2:
-        raise MissionError(f"drifters: a rendezvous needs at least 2 [[drifters]], "
+        raise MissionError(f"drifters: a rendezvous needs at least 2 drifters ([[drifters]] "
+                           f"or [fleet]; `drifters guide mission`), "
                            f"got {len(m.drifters)}")
     for i, d in enumerate(m.drifters):
         if not -m.wave.H <= d.z <= 0:
@@ -321,7 +324,7 @@ def apply_override(table: dict, key: str, value, what: str | None = None) -> Non
     if len(parts) != 2 or not all(parts):
         raise MissionError(f"{what}: expected section.key or drifters[i].key")
     section, name = parts
-    if section not in _SECTIONS:
+    if section not in _SECTIONS and section != "fleet":
         raise MissionError(f"{what}: unknown section {section!r} "
                            f"(known: {', '.join(sorted(_SECTIONS))}, drifters[i])")
     sub = table.setdefault(section, {})
@@ -336,7 +339,14 @@ def from_table(table: dict, name: str = "mission", base: Path | None = None) -> 
         if key not in _TOP_LEVEL:
             raise MissionError(f"{key}: unknown section (known: {', '.join(sorted(_TOP_LEVEL))})")
     parts = {_FIELDS.get(key, key): _section(key, table[key]) for key in _SECTIONS if key in table}
-    mission = Mission(**parts, drifters=_drifters(table.get("drifters", [])),
+    drifters = _drifters(table.get("drifters", []))
+    if "fleet" in table:  # [fleet]: a line or a random box of drifters, after any [[drifters]]
+        try:
+            rows = fleet_mod.expand(table["fleet"], parts.get("wave", Wave()).H)
+        except fleet_mod.FleetError as exc:
+            raise MissionError(str(exc)) from None
+        drifters += tuple(Start(**row) for row in rows)
+    mission = Mission(**parts, drifters=drifters,
                       name=str(table.get("name", name)),
                       blocks=_blocks(table.get("blocks", {}), base or Path.cwd()))
     _validate(mission)

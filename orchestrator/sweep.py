@@ -448,14 +448,34 @@ def _positions(ax, texts: list[str]) -> list[float]:
         return [float(names.index(t)) for t in texts]
 
 
-def plot(sweep: Sweep, rows: list[dict], path: Path, metric: str = MAIN_METRIC) -> Path:
+#: units of the keys a sweep varies, for its axes ("" = dimensionless); drifters[i].x etc. by name
+KEY_UNITS = {"wave.H": "m", "wave.alpha": "m$^2$/s", "wave.k": "rad/m", "wave.omega": "rad/s",
+             "wave.phi": "rad", "drifter.cd_over_m": "1/s", "controller.A": "",
+             "controller.C": "1/s", "controller.M": "m/s", "controller.epsilon": "",
+             "simulation.step": "s", "simulation.stop_time": "s", "simulation.record_interval": "s",
+             "simulation.tolerance": "m", "simulation.reference_substeps": "",
+             "mission.dwell_time": "s", "mission.noise": "", "mission.z1": "m", "mission.z2": "m",
+             "fleet.n": "", "fleet.dx": "m", "fleet.x0": "m", "fleet.seed": ""}
+_DRIFTER_UNITS = {"x": "m", "z": "m", "v": "m/s"}
+
+
+def axis_label(key: str) -> str:
+    """'controller.C [1/s]', 'controller.A (dimensionless)', 't_rendezvous [s]'."""
+    if key.endswith("_s") and "." not in key:
+        return f"{key[:-2]} [s]"
+    unit = KEY_UNITS.get(key)
+    if unit is None and key.startswith("drifters["):
+        unit = _DRIFTER_UNITS.get(key.rsplit(".", 1)[-1])
+    if unit is None:
+        return key
+    return f"{key} [{unit}]" if unit else f"{key} (dimensionless)"
+
+
+def plot(sweep: Sweep, rows: list[dict], path: Path | None = None, metric: str = MAIN_METRIC):
     """The main metric against each swept key; a mission that never met is an 'x' at its stop
-    time (the rendezvous, if any, comes later); failed missions are only counted."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    time (the rendezvous, if any, comes later); failed missions are only counted.  Returns the
+    matplotlib Figure (made without pyplot); saved to ``path`` if given."""
+    from matplotlib.figure import Figure
     stop = {p.key: mission_mod.from_table(copy.deepcopy(p.table)).simulation.stop_time
             for p in sweep.points}
     rows = [r for r in rows if r["key"] in stop]
@@ -463,21 +483,22 @@ def plot(sweep: Sweep, rows: list[dict], path: Path, metric: str = MAIN_METRIC) 
     missing = [r for r in rows if r[metric] == "" and not r["error"]]
     failed = len(rows) - len(ok) - len(missing)
     n = max(1, len(sweep.keys))
-    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.6), squeeze=False, sharey=True)
+    fig = Figure(figsize=(4.2 * n, 4.2), dpi=110, layout="constrained")
+    axes = fig.subplots(1, n, squeeze=False, sharey=True)
     for ax, key in zip(axes[0], sweep.keys):
         xs = _positions(ax, [r[key] for r in ok + missing])
         ax.plot(xs[:len(ok)], [float(r[metric]) for r in ok], "o", ms=5, color="tab:blue",
                 label="met")
         if missing:
             ax.plot(xs[len(ok):], [stop[r["key"]] for r in missing], "x", color="tab:red",
-                    label="not met by stop_time")
-        ax.legend(fontsize=8, loc="best")
-        ax.set_xlabel(key)
+                    label="not met by stop_time (drawn at it)")
+        ax.set_xlabel(axis_label(key))
         ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel(f"{metric} (x: stop_time)" if missing else metric)
+    axes[0][0].set_ylabel(axis_label(metric))
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=2, fontsize=8, frameon=False)
     fig.suptitle(f"{sweep.path.stem}: {len(rows)} missions"
                  + (f", {failed} failed (see sweep.csv)" if failed else ""), fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    if path is not None:
+        fig.savefig(path, dpi=110)
+    return fig

@@ -1,4 +1,10 @@
-"""`--animate`: the drifters moving through the moving flowfield, their phase shown (mission.gif)."""
+"""`--animate`: the drifters moving through the moving flowfield (mission.gif).
+
+Each drifter's dot is coloured by its phase; a strip under the flow shows the fleet's phases over
+the whole run (the bands of timeseries.png) with a cursor at the frame's time.  Like the figures
+in ``plots.py`` it is built without pyplot: :func:`animation` returns the matplotlib
+``FuncAnimation`` (``.save(path)``, or ``.to_jshtml()`` in a notebook), :func:`animate` writes the GIF.
+"""
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,51 +14,75 @@ import numpy as np
 from .. import physics
 from ..autonomy import PHASES
 from ..results import Results
+from .plots import BAND_ALPHA, PHASE_COLORS, phase_bands, phase_spans, title
 
-PHASE_COLORS = {-1: "black", 0: "tab:orange", 1: "tab:purple", 2: "tab:green", 3: "tab:blue",
-                4: "white"}
+DOT_COLORS = {-1: "black", **PHASE_COLORS, 4: "white"}  #: by phase; failed is black, done white
+SIZE_IN, DPI = (8.0, 4.6), 100  #: 800 x 460 px
 
 
-def animate(results: Results, path: Path, frames: int = 60, fps: int = 8) -> Path:
-    """A small GIF (about 60 frames): fx at each frame's time behind the drifters' positions."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation, PillowWriter
+def animation(results: Results, frames: int = 60, fps: int = 8):
+    """A FuncAnimation of about ``frames`` frames over the run (nothing written)."""
+    from matplotlib.animation import FuncAnimation
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from matplotlib.colors import ListedColormap
+    from matplotlib import colormaps
 
     m, w = results.mission, results.mission.wave
     x, z, phase = results["x"], results["z"], results["phase"]
-    rows = np.unique(np.linspace(0, results.rows - 1, min(frames, results.rows)).astype(int))
+    rows = np.unique(np.linspace(0, results.rows - 1, min(frames, len(results.times))).astype(int))
+    rows = rows[rows < len(results.times)]
     lo, hi = np.nanmin(x) - 10.0, np.nanmax(x) + 10.0
-    X, Z = np.meshgrid(np.linspace(lo, hi, 60), np.linspace(-w.H, 0, 24))
-    fig, ax = plt.subplots(figsize=(5, 3), dpi=60)
+    X, Z = np.meshgrid(np.linspace(lo, hi, 120), np.linspace(-w.H, 0, 48))
+    fig = Figure(figsize=SIZE_IN, dpi=DPI)
+    ax = fig.add_axes((0.09, 0.3, 0.62, 0.6))
+    cax = fig.add_axes((0.725, 0.3, 0.015, 0.6))
+    strip = fig.add_axes((0.09, 0.1, 0.62, 0.07))
     vmax = w.alpha * np.pi / w.H
     # few flat colours keep the GIF small (its palette compresses frame to frame)
-    mesh = ax.imshow(np.zeros_like(X), cmap=plt.get_cmap("RdBu_r", 8), vmin=-vmax, vmax=vmax,
-                     origin="lower", extent=(lo, hi, -w.H, 0), aspect="auto",
-                     interpolation="nearest")
-    dots = ax.scatter(x[0], z[0], s=40, edgecolors="k", zorder=3)
-    title = ax.set_title("")
+    cmap = ListedColormap(colormaps["RdBu_r"](np.linspace(0.1, 0.9, 8)))
+    mesh = ax.imshow(np.zeros_like(X), cmap=cmap, vmin=-vmax, vmax=vmax, origin="lower",
+                     extent=(lo, hi, -w.H, 0), aspect="auto", interpolation="nearest")
+    fig.colorbar(mesh, cax=cax, label="fx [m/s]")
+    dots = ax.scatter(x[0], z[0], s=60, edgecolors="k", zorder=3)
+    heading = ax.set_title("", fontsize=10)
     ax.set_xlim(lo, hi)
     ax.set_ylim(-w.H, 0)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
-    handles = [plt.Line2D([], [], marker="o", ls="", mfc=c, mec="k", label=PHASES[p])
-               for p, c in PHASE_COLORS.items() if p >= 0]
-    ax.legend(handles=handles, fontsize=6, loc="lower right", ncol=3)
-    fig.tight_layout()
+    handles = [Line2D([], [], marker="o", ls="", mfc=c, mec="k", ms=8, label=PHASES[p])
+               for p, c in DOT_COLORS.items() if p >= 0]
+    fig.legend(handles=handles, title="drifter's phase", fontsize=9, title_fontsize=9,
+               loc="upper left", bbox_to_anchor=(0.8, 0.92), frameon=False)
+    spans = phase_spans(results)
+    phase_bands(strip, spans, label=False)
+    for p, a, b in spans:  # the strip is opaque enough to read at GIF colours
+        strip.axvspan(a, b, color=PHASE_COLORS.get(p, "0.9"), alpha=min(1.0, 4 * BAND_ALPHA),
+                      lw=0)
+    t_all = results.times
+    strip.set_xlim(t_all[0], t_all[-1] if t_all[-1] > t_all[0] else t_all[0] + 1)
+    strip.set_yticks([])
+    strip.set_xlabel("t [s]   (fleet's phase)")
+    cursor = strip.axvline(t_all[0], color="k", lw=2)
+    name = title(results, "")
 
     def draw(r):
         t = results.times[r]
         fx, _ = physics.flow(X, Z, t, w.H, w.alpha, w.k, w.omega, w.phi)
         mesh.set_data(fx)
         dots.set_offsets(np.column_stack([x[r], z[r]]))
-        dots.set_facecolors([PHASE_COLORS.get(int(p), "grey") if np.isfinite(p) else "grey"
+        dots.set_facecolors([DOT_COLORS.get(int(p), "grey") if np.isfinite(p) else "grey"
                              for p in phase[r]])
-        title.set_text(f"{m.name}  t = {t:7.0f} s")
-        return mesh, dots, title
+        heading.set_text(f"{name.replace(':  (', ' (')}   t = {t:.0f} s")
+        cursor.set_xdata([t, t])
+        return mesh, dots, heading, cursor
 
-    FuncAnimation(fig, draw, frames=rows, blit=False).save(path, writer=PillowWriter(fps=fps))
-    plt.close(fig)
-    return path
+    return FuncAnimation(fig, draw, frames=rows, blit=False, interval=1000 / fps)
+
+
+def animate(results: Results, path: Path, frames: int = 60, fps: int = 8) -> Path:
+    """Write the animation as a GIF (about ``frames`` frames) and return the path."""
+    from matplotlib.animation import PillowWriter
+
+    animation(results, frames, fps).save(path, writer=PillowWriter(fps=fps), dpi=DPI)
+    return Path(path)

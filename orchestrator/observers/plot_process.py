@@ -1,0 +1,110 @@
+"""The command line's plots, drawn in a child process so they overlap the run.
+
+The child starts with the run: it imports matplotlib and draws flowfield.png (which needs only the
+mission) while the parent steps the FMUs, then waits for the run's Results (pickled over its
+stdin) and draws trajectories.png, timeseries.png (and mission.gif).  The parent writes the
+summary meanwhile and waits for the child before it reports, so every file exists when the
+command returns; on a second core the run's wall clock pays only the last figures' drawing.
+
+The child ignores Ctrl-C (the parent decides: it closes the pipe, and a child that gets no Results
+exits without drawing them); it also exits when the parent dies, for the same reason.
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+PACKAGE_ROOT = Path(__file__).resolve().parents[2]  # the folder holding orchestrator/
+
+
+class PlotProcess:
+    """``PlotProcess(mission, out, animate)`` ... ``finish(results)`` -> [warning lines]."""
+
+    def __init__(self, mission, out: Path, animate: bool = False):
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (str(PACKAGE_ROOT),
+                                                        env.get("PYTHONPATH")) if p)
+        env.setdefault("MPLBACKEND", "Agg")  # a child process: never a window
+        self._proc = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+        self._send(("mission", mission, str(out), animate))
+
+    def _send(self, message) -> bool:
+        try:
+            pickle.dump(message, self._proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+            self._proc.stdin.flush()
+            return True
+        except (BrokenPipeError, OSError):  # the child died: finish() reports why
+            return False
+
+    def finish(self, results) -> list[str]:
+        """Hand over the records, wait for the figures; the child's complaints, if any."""
+        self._send(("results", results))
+        return self._wait()
+
+    def abandon(self) -> None:
+        """No figures from the records (an interrupted run): let the child go at once."""
+        self._proc.kill()
+        self._wait()
+
+    def _wait(self) -> list[str]:
+        try:
+            self._proc.stdin.close()
+        except OSError:
+            pass
+        err = self._proc.stderr.read().decode(errors="replace")
+        self._proc.stderr.close()
+        code = self._proc.wait()
+        if code in (0, -signal.SIGKILL):
+            return []
+        lines = [line for line in err.splitlines() if line.strip()]
+        return [f"plots not written: {lines[-1] if lines else f'plot process exited {code}'}"]
+
+
+def draw(message: tuple, results=None) -> None:
+    """What the child does for one run (also callable in-process)."""
+    _, mission, out, animate = message
+    out = Path(out)
+    from . import plots
+
+    plots.save(plots.flowfield(mission), out / "flowfield.png")
+    if results is None:
+        results = _receive()
+        if results is None:
+            return
+    for name, figure in plots.FIGURES.items():
+        plots.save(figure(results), out / f"{name}.png")
+    if animate:
+        from .animation import animate as write_gif
+
+        write_gif(results, out / "mission.gif")
+
+
+def _receive():
+    try:
+        kind, results = pickle.load(sys.stdin.buffer)
+    except EOFError:  # the parent gave up (Ctrl-C, a failure before any record): no figures
+        return None
+    return results if kind == "results" else None
+
+
+def main() -> int:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        message = pickle.load(sys.stdin.buffer)
+    except EOFError:
+        return 0
+    try:
+        draw(message)
+    except Exception as exc:  # one line for the parent to show
+        print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,181 @@
+"""The figures tell the mission: phases from the run's records, titles, legends off the data.
+
+They are matplotlib Figures (no pyplot, no backend forced); the command line's plot process writes
+them as PNGs and a GIF a person can read.
+"""
+import json
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from orchestrator import cosim, mission as mission_mod, reference
+from orchestrator.observers import plots
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+FIG2 = ROOT / "examples" / "fig2.toml"
+RENDEZVOUS = ROOT / "examples" / "fig2_rendezvous.toml"
+
+
+@pytest.fixture(scope="module")
+def whole_mission(fmus):
+    """Fig. 2 with estimation, cut after the rendezvous has begun (estimate 0-173 s, consensus
+    173-174 s, then rendezvous)."""
+    m = mission_mod.load(FIG2, ["simulation.stop_time=260"])
+    return cosim.simulate(m, fmus)
+
+
+def bands(fig) -> dict:
+    """phase name -> (start, end) of the shaded bands on every axes of fig."""
+    out = {}
+    for ax in fig.axes:
+        for patch in ax.patches:
+            gid = patch.get_gid() or ""
+            if gid.startswith(plots.BAND_GID):
+                x0, x1 = patch.get_x(), patch.get_x() + patch.get_width()
+                out.setdefault(gid[len(plots.BAND_GID):], set()).add((x0, x1))
+    return out
+
+
+def test_plot_functions_return_figures_without_pyplot(whole_mission):
+    from matplotlib.figure import Figure
+
+    for fig in (plots.trajectories(whole_mission), plots.timeseries(whole_mission),
+                plots.flowfield(whole_mission.mission)):
+        assert isinstance(fig, Figure)
+    code = ("import matplotlib, sys; before = matplotlib.get_backend(); "
+            "from orchestrator.observers import plots, animation; "
+            "import orchestrator.sweep; "
+            "print(before == matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
+                         env={"PATH": "/usr/bin:/bin", "MPLBACKEND": "svg"})
+    assert res.stdout.split() == ["True", "False"], res.stderr
+
+
+def test_the_time_series_shades_the_phases_the_summary_reports(whole_mission):
+    summary = whole_mission.summary()
+    ends = summary["phase_end_s"]
+    assert ends["estimate"] is not None and ends["consensus"] is not None
+    fig = plots.timeseries(whole_mission)
+    found = bands(fig)
+    assert set(found) == {"estimate", "consensus", "rendezvous"}
+    for name, spans in found.items():
+        assert len(spans) == 1, (name, spans)  # one span per phase, the same on every panel
+    (e0, e1), = found["estimate"]
+    (c0, c1), = found["consensus"]
+    (r0, r1), = found["rendezvous"]
+    assert e0 == 0.0 and e1 == ends["estimate"]  # the tracker's phase ends, from every record
+    assert c0 == e1 and c1 == ends["consensus"]
+    assert r0 == c1 and r1 == summary["t_end_s"]
+    counts = [sum(1 for p in ax.patches if (p.get_gid() or "").startswith(plots.BAND_GID))
+              for ax in fig.axes]
+    assert counts == [3, 3, 3]  # every panel
+    legend_text = " ".join(t.get_text() for ax in fig.axes if ax.get_legend()
+                           for t in ax.get_legend().get_texts())
+    assert "estimate 0-173 s" in legend_text
+
+
+def test_titles_name_the_mission_and_the_source(whole_mission, tmp_path):
+    ref = reference.simulate(mission_mod.load(RENDEZVOUS, ["simulation.stop_time=20"]))
+    for results in (whole_mission, ref):
+        for fig in (plots.trajectories(results), plots.timeseries(results)):
+            text = " ".join([fig.texts[0].get_text()] if fig.texts else
+                            [ax.get_title() for ax in fig.axes])
+            text += " ".join(ax.get_title() for ax in fig.axes)
+            assert results.mission.name in text and f"({results.source})" in text, text
+    assert "reference" in ref.source and whole_mission.source == "co-simulation"
+
+
+def _renderer(fig):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)  # a canvas of our own: the figure came without a backend
+    canvas.draw()
+    return canvas.get_renderer()
+
+
+def test_legends_stay_off_the_data(whole_mission):
+    for fig in (plots.trajectories(whole_mission), plots.timeseries(whole_mission),
+                plots.flowfield(whole_mission.mission)):
+        renderer = _renderer(fig)
+        data_axes = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+        legends = [ax.get_legend() for ax in fig.axes if ax.get_legend()] + fig.legends
+        assert legends
+        for legend in legends:
+            box = legend.get_window_extent(renderer)
+            for ax in data_axes:
+                assert not box.overlaps(ax.get_window_extent(renderer)), (ax, box)
+
+
+def test_the_estimation_strokes_are_explained(whole_mission):
+    fig = plots.trajectories(whole_mission)
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert any("estimating the wave" in label for label in labels), labels
+    assert {"start", "end"} <= set(labels)
+    assert any(label.startswith("met (t = ") for label in labels)
+    # the wide pale overlay covers exactly the records in the estimate phase
+    x, phase = whole_mission["x"], whole_mission["phase"]
+    wide = [line for line in fig.axes[0].lines if line.get_linewidth() == 4.0]
+    assert len(wide) == len(whole_mission.mission.drifters)
+    for i, line in enumerate(wide):
+        drawn = np.isfinite(np.asarray(line.get_xdata(), float))
+        assert np.array_equal(drawn, phase[:, i] == 0)
+
+
+def test_contours_of_the_stream_function_are_streamlines():
+    """psi built from fx alone: its x derivative must give back -fz (divergence-free flow)."""
+    from orchestrator import physics
+
+    m = mission_mod.load(RENDEZVOUS)
+    w = m.wave
+    X, Z = np.meshgrid(np.linspace(-30, 90, 400), np.linspace(-w.H, 0, 400))
+    fx, fz = physics.flow(X, Z, 13.0, w.H, w.alpha, w.k, w.omega, w.phi)
+    psi = plots.stream_function(fx, Z)
+    dpsi_dx = np.gradient(psi, X[0], axis=1)
+    inner = (slice(None), slice(1, -1))  # central differences (np.gradient is one-sided at the ends)
+    assert np.max(np.abs(dpsi_dx + fz)[inner]) < 1e-3 * np.max(np.abs(fz))
+
+
+def test_a_gif_a_person_can_read(whole_mission, tmp_path):
+    from PIL import Image
+
+    from orchestrator.observers import animation
+
+    anim = animation.animation(whole_mission, frames=4)
+    assert bands(anim._fig)  # the phase strip carries the run's bands
+    path = animation.animate(whole_mission, tmp_path / "m.gif", frames=4)
+    with Image.open(path) as im:
+        assert im.size[0] >= 640 and im.size[1] >= 360 and im.n_frames == 4
+
+
+def test_sweep_axes_carry_units_and_the_legend_is_off_the_points(tmp_path):
+    from orchestrator import sweep
+
+    plan = sweep.load(ROOT / "examples" / "sweep_fig2.toml")
+    rows = [{"key": p.key, "error": "", **{k: str(v) for k, v in p.params.items()},
+             "t_rendezvous_s": "" if i == 0 else str(900.0 + i)}
+            for i, p in enumerate(plan.points)]
+    fig = sweep.plot(plan, rows, tmp_path / "sweep.png")
+    assert (tmp_path / "sweep.png").stat().st_size > 0
+    labels = [ax.get_xlabel() for ax in fig.axes]
+    assert labels == ["controller.A (dimensionless)", "wave.phi [rad]"]
+    assert fig.axes[0].get_ylabel() == "t_rendezvous [s]"
+    renderer = _renderer(fig)
+    for legend in fig.legends:
+        box = legend.get_window_extent(renderer)
+        assert not any(box.overlaps(ax.get_window_extent(renderer)) for ax in fig.axes)
+
+
+def test_the_cli_draws_every_figure_in_its_plot_process(tmp_path, fmus):
+    out = tmp_path / "out"
+    res = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(FIG2), "--out",
+                          str(out), "--fmu-dir", str(pathlib.Path(fmus["drifter"]).parent),
+                          "--set", "simulation.stop_time=200", "--animate"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert "warning" not in res.stderr, res.stderr
+    for name in ("trajectories.png", "timeseries.png", "flowfield.png", "mission.gif"):
+        assert (out / name).stat().st_size > 1000, name
+    assert json.loads((out / "summary.json").read_text())["phase_end_s"]["estimate"] == 173.0
