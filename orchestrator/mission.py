@@ -13,8 +13,9 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from fmus.model import vehicle
+
 from . import fleet as fleet_mod
-from . import physics
 
 
 class MissionError(ValueError):
@@ -37,7 +38,7 @@ class DrifterModel:
 
     @property
     def model_id(self) -> int:
-        return physics.MODELS[self.model]
+        return vehicle.MODELS[self.model]
 
 
 @dataclass(frozen=True)
@@ -177,8 +178,8 @@ def _positive(section: str, obj, *keys: str) -> None:
 
 def _validate(m: Mission) -> None:
     _positive("wave", m.wave, "H", "k", "omega")
-    if m.drifter.model not in physics.MODELS:
-        raise MissionError(f"drifter.model: expected one of {sorted(physics.MODELS)}, "
+    if m.drifter.model not in vehicle.MODELS:
+        raise MissionError(f"drifter.model: expected one of {sorted(vehicle.MODELS)}, "
                            f"got {m.drifter.model!r}")
     if m.drifter.model == "drag" and not m.drifter.cd_over_m > 0:
         raise MissionError(f"drifter.cd_over_m: the drag model needs cd_over_m > 0, "
@@ -246,11 +247,12 @@ def _drifters(rows) -> tuple[Start, ...]:
 
 
 def _block_fmu(where: str, name: str, base: Path) -> Path:
-    """A path to an FMU file (relative to the mission), or one of this project's block names."""
+    """A path to an FMU file (relative to the mission), or one of this project's block names (its
+    path in build/fmus; parsing builds nothing: the run builds it if needed, cosim.blocks_for)."""
     from . import build
 
     if not name.endswith(".fmu") and name in build.ALL_BLOCKS:
-        return build.ensure_built(blocks=(name,))[name]
+        return build.fmu_path(name)
     fmu = (base / name).resolve()
     if not fmu.is_file():
         raise MissionError(f"{where}.fmu: no such file {fmu} (project blocks: "

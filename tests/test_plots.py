@@ -126,7 +126,7 @@ def test_the_estimation_strokes_are_explained(whole_mission):
 
 def test_contours_of_the_stream_function_are_streamlines():
     """psi built from fx alone: its x derivative must give back -fz (divergence-free flow)."""
-    from orchestrator import physics
+    from fmus.model import wave as physics
 
     m = mission_mod.load(RENDEZVOUS)
     w = m.wave

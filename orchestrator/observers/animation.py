@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import physics
-from ..autonomy import PHASES
+from fmus.model import wave
+from fmus.model.autonomy import PHASES
 from ..results import Results
 from .plots import BAND_ALPHA, PHASE_COLORS, phase_bands, phase_spans, title
 
@@ -68,7 +68,7 @@ def animation(results: Results, frames: int = 60, fps: int = 8):
 
     def draw(r):
         t = results.times[r]
-        fx, _ = physics.flow(X, Z, t, w.H, w.alpha, w.k, w.omega, w.phi)
+        fx, _ = wave.flow(X, Z, t, w.H, w.alpha, w.k, w.omega, w.phi)
         mesh.set_data(fx)
         dots.set_offsets(np.column_stack([x[r], z[r]]))
         dots.set_facecolors([DOT_COLORS.get(int(p), "grey") if np.isfinite(p) else "grey"

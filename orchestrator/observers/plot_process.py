@@ -73,6 +73,7 @@ def draw(message: tuple, results=None) -> None:
 
     plots.save(plots.flowfield(mission), out / "flowfield.png")
     if results is None:
+        _warm_up(plots, mission)
         results = _receive()
         if results is None:
             return
@@ -82,6 +83,27 @@ def draw(message: tuple, results=None) -> None:
         from .animation import animate as write_gif
 
         write_gif(results, out / "mission.gif")
+
+
+def _warm_up(plots, mission) -> None:
+    """Draw the two record figures once, unsaved, on made-up records spanning the mission (while
+    the run still steps): fonts, glyphs and the tick labels' text metrics are then cached, and
+    the real figures cost about a quarter less once the records are in."""
+    import io
+
+    import numpy as np
+
+    from ..results import PhaseTracker, Results
+
+    n, sim = len(mission.drifters), mission.simulation
+    t = np.linspace(0.0, sim.stop_time, 3)
+    x = np.tile([d.x for d in mission.drifters], (3, 1))
+    z = np.tile([d.z for d in mission.drifters], (3, 1))
+    data = {s: np.zeros((3, n)) for s in ("v", "u", "w", "e", "phase")}
+    fake = Results(mission, "", t, {"x": x, "z": z, **data}, t, x.max(1) - x.min(1),
+                   track=PhaseTracker(n))
+    for figure in plots.FIGURES.values():
+        figure(fake).savefig(io.BytesIO(), format="rgba", dpi=plots.DPI)
 
 
 def _receive():

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import physics
-from ..autonomy import CONSENSUS, DONE, ESTIMATE, PHASES, RENDEZVOUS, SURFACE
+from fmus.model import wave
+from fmus.model.autonomy import CONSENSUS, DONE, ESTIMATE, PHASES, RENDEZVOUS, SURFACE
 from ..results import Results
 
 DPI = 110
@@ -210,7 +210,7 @@ def flowfield(mission, t: float = 0.0):
     wavelength = 2 * np.pi / w.k
     lo, hi = min(xs) - 0.25 * wavelength, max(xs) + 0.25 * wavelength
     X, Z = np.meshgrid(np.linspace(lo, hi, 240), np.linspace(-w.H, 0, 120))
-    fx, fz = physics.flow(X, Z, t, w.H, w.alpha, w.k, w.omega, w.phi)
+    fx, fz = wave.flow(X, Z, t, w.H, w.alpha, w.k, w.omega, w.phi)
     fig = _figure(8.6, 4.6)
     ax = fig.add_axes((0.09, 0.12, 0.6, 0.76))
     cax = fig.add_axes((0.71, 0.12, 0.02, 0.76))

@@ -10,7 +10,7 @@ Everything a drifter learns about the others comes from its two line-graph neigh
 
 - consensus: the exact average of all estimates, in N - 1 steps: partial sums along the line,
   S_L_i = own_i + S_L_(i-1) and S_R_i = own_i + S_R_(i+1), so the average is
-  (S_L_(i-1) + own_i + S_R_(i+1)) / N (estimation.estimate_terms / average_of_terms: the phase is
+  (S_L_(i-1) + own_i + S_R_(i+1)) / N (consensus.estimate_terms / average_of_terms: the phase is
   averaged on the circle). They travel with the "everybody has an estimate" chain, so they are
   complete when it is (iterative Laplacian averaging needs ~N^2 steps on a line);
 - "everybody has an estimate" / "everybody is ready": two chains along the line, L_i = own_i and
@@ -22,19 +22,18 @@ Everything a drifter learns about the others comes from its two line-graph neigh
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
-from . import estimation, physics
+from . import consensus, control, sensors
+from .estimation import estimator
+from .settings import Settings
 
 ESTIMATE, CONSENSUS, RENDEZVOUS, SURFACE, DONE, FAILED = 0, 1, 2, 3, 4, -1
 PHASES = {ESTIMATE: "estimate", CONSENSUS: "consensus", RENDEZVOUS: "rendezvous",
           SURFACE: "surface", DONE: "done", FAILED: "failed"}
 NEVER = 1e300  # "no surfacing time yet"
-SUMS_L = tuple(f"{term}_L" for term in estimation.SUM_TERMS)  # partial sums from the left end
-SUMS_R = tuple(f"{term}_R" for term in estimation.SUM_TERMS)  # ... and from the right end
-BROADCAST = ("alpha_hat", "k_hat", "omega_hat", "phi_hat", "has_estimate", "estimated_L",
-             "estimated_R", "ready_L", "ready_R", "count_L", "count_R", "t_surface", "phase",
-             *SUMS_L, *SUMS_R)
+SUMS_L = tuple(f"{term}_L" for term in consensus.SUM_TERMS)  # partial sums from the left end
+SUMS_R = tuple(f"{term}_R" for term in consensus.SUM_TERMS)  # ... and from the right end
 # what a controller reads of each neighbour's broadcast
 FROM_LEFT = ("estimated_L", "ready_L", "count_L", "t_surface", *SUMS_L)
 FROM_RIGHT = ("estimated_R", "ready_R", "count_R", "t_surface", *SUMS_R)
@@ -56,7 +55,7 @@ class Broadcast:
     count_R: float = 0.0
     t_surface: float = NEVER
     phase: float = ESTIMATE
-    n_est_L: float = 0.0  # SUMS_L: estimation.SUM_TERMS summed from the left end to here
+    n_est_L: float = 0.0  # SUMS_L: consensus.SUM_TERMS summed from the left end to here
     sum_alpha_L: float = 0.0
     sum_k_L: float = 0.0
     sum_omega_L: float = 0.0
@@ -70,24 +69,7 @@ class Broadcast:
     sum_sin_phi_R: float = 0.0
 
 
-@dataclass
-class Settings:
-    model: int
-    H: float
-    cd_over_m: float
-    A: float
-    C: float
-    M: float
-    has_left: bool
-    has_right: bool
-    tolerance: float = 0.05  #: local disagreement [m] that counts as met
-    dwell_time: float = 60.0  #: how long it must stay met before the drifter is ready [s]
-    estimate: bool = True  #: False: the wave is given (``wave``), start in rendezvous
-    surface: bool = True  #: False: rendezvous until the end
-    wave: tuple = (0.0, 0.0, 0.0, 0.0)  #: (alpha, k, omega, phi), used when estimate is False
-    keep_gain: float = 0.5  #: depth keeping: dz/dt = -keep_gain (z - z_target) [1/s]
-    z1: float | None = None  #: estimation depths [m] (None: the estimator chooses)
-    z2: float | None = None
+BROADCAST = tuple(f.name for f in fields(Broadcast))  #: the broadcast's signals, in order
 
 
 def chain(own: bool, from_left: float, from_right: float, has_left: bool, has_right: bool):
@@ -110,9 +92,10 @@ class DrifterLogic:
         self.estimator = None
         self.met_since = None
         self.z_hold = None
+        self.sensors = sensors.Sensors(s.noise, s.seed, dict(zip(sensors.SIGNALS, s.scales)))
         if s.estimate:
             self.phase = ESTIMATE
-            self.estimator = estimation.WaveEstimator(s.H, s.model, s.cd_over_m, s.z1, s.z2)
+            self.estimator = estimator.WaveEstimator(s.H, s.model, s.cd_over_m, s.z1, s.z2)
         else:
             self.phase = RENDEZVOUS
             self.params = tuple(s.wave)
@@ -126,7 +109,7 @@ class DrifterLogic:
         phase = self.phase
         if phase == RENDEZVOUS:
             alpha, k, omega, phi = self.params
-            return physics.controller_outputs_scalar(s.model, s.A, s.C, s.M, s.H, alpha, k, omega, phi,
+            return control.controller_outputs_scalar(s.model, s.A, s.C, s.M, s.H, alpha, k, omega, phi,
                                               s.cd_over_m, t, x, z, v, a, fz, xl, vl, al, xr, vr,
                                               ar, float(s.has_left), float(s.has_right))
         if phase == SURFACE:
@@ -136,7 +119,7 @@ class DrifterLogic:
         target = self.estimator.target_depth() if phase == ESTIMATE else self.z_hold
         if target is None:
             target = z
-        return estimation.depth_keeping_command(z, target, fz, s.keep_gain, s.M), 0.0, 0.0
+        return control.depth_keeping_command(z, target, fz, s.keep_gain, s.M), 0.0, 0.0
 
     # -- the decisions at the end of a step ----------------------------------------------------
     def advance(self, t, h, x, z, v, a, fz, xl, xr, left: Broadcast, right: Broadcast) -> None:
@@ -147,8 +130,8 @@ class DrifterLogic:
         n = int(round(b.count_L + b.count_R)) + 1
         b.estimated_L, b.estimated_R = chain(self.phase >= CONSENSUS, left.estimated_L,
                                              right.estimated_R, s.has_left, s.has_right)
-        if self.phase == ESTIMATE:
-            self._estimate(t, x, z, v, a, fz)
+        if self.phase == ESTIMATE:  # the estimator's samples come through the sensor model
+            self._estimate(t, *self.sensors.measure(x, z, v, a, fz))
         elif self.phase == CONSENSUS:
             self._consensus(t, left, right)
         elif self.phase == RENDEZVOUS:
@@ -169,13 +152,13 @@ class DrifterLogic:
     def _estimate(self, t, x, z, v, a, fz) -> None:
         est = self.estimator
         est.observe(t, x, z, v, a, fz)
-        if est.status == estimation.CONVERGED:
+        if est.status == estimator.CONVERGED:
             e = est.estimate
             self.params = self.own_estimate = (e["alpha"], e["k"], e["omega"], e["phi"])
             self.z_hold = est.target_depth()
             self._publish_estimate()
             self._enter(CONSENSUS, t)
-        elif est.status == estimation.FAILED:
+        elif est.status == estimator.FAILED:
             self.failure = est.failure
             self._enter(FAILED, t)
 
@@ -184,7 +167,7 @@ class DrifterLogic:
         of them: take the average.  Nobody reads a drifter's sums before it has an estimate, and
         they are final once it leaves this phase, so no other phase updates them."""
         s, b = self.s, self.broadcast
-        own = estimation.estimate_terms(self.own_estimate)
+        own = consensus.estimate_terms(self.own_estimate)
         from_left = [getattr(left, k) if s.has_left else 0.0 for k in SUMS_L]
         from_right = [getattr(right, k) if s.has_right else 0.0 for k in SUMS_R]
         for names, other in ((SUMS_L, from_left), (SUMS_R, from_right)):
@@ -192,7 +175,7 @@ class DrifterLogic:
                 setattr(b, name, mine + theirs)
         if b.estimated_L and b.estimated_R:
             total = [o + l + r for o, l, r in zip(own, from_left, from_right)]
-            self.params = estimation.average_of_terms(total)
+            self.params = consensus.average_of_terms(total)
             self._publish_estimate()
             self._enter(RENDEZVOUS, t)
 
@@ -215,14 +198,3 @@ class DrifterLogic:
                           right.t_surface if s.has_right else NEVER)
         if t + h >= b.t_surface - 1e-9 * max(1.0, abs(t)):
             self._enter(SURFACE, t + h)
-
-
-def settings_for(mission, position: int, n: int) -> Settings:
-    """The Settings of the drifter at ``position`` along the line (0 = smallest initial x)."""
-    w, c, d, m, sim = mission.wave, mission.controller, mission.drifter, mission.plan, \
-        mission.simulation
-    return Settings(model=d.model_id, H=w.H, cd_over_m=d.cd_over_m, A=c.A, C=c.C, M=c.M,
-                    has_left=position > 0, has_right=position < n - 1,
-                    tolerance=sim.tolerance, dwell_time=m.dwell_time, estimate=m.estimate,
-                    surface=m.surface, wave=(w.alpha, w.k, w.omega, w.phi),
-                    z1=m.z1, z2=m.z2)
