@@ -138,6 +138,7 @@ def test_contours_of_the_stream_function_are_streamlines():
     assert np.max(np.abs(dpsi_dx + fz)[inner]) < 1e-3 * np.max(np.abs(fz))
 
 
+@pytest.mark.filterwarnings("ignore:Animation was deleted")
 def test_a_gif_a_person_can_read(whole_mission, tmp_path):
     from PIL import Image
 
