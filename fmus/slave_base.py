@@ -16,7 +16,10 @@ from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 
+from pythonfmu.default_experiment import DefaultExperiment
+
 from .model import signals
+from .model.settings import DEPTH_MAX, DEPTH_MIN
 
 # unit name -> SI base-unit exponents (FMI 2.0 UnitDefinitions)
 UNITS = {
@@ -26,38 +29,78 @@ UNITS = {
 }
 
 
-class UnitReal(Real):
-    """pythonfmu's Real plus the FMI ``unit`` attribute."""
+def _attributes(node: Element, tag: str, **attrs) -> Element:
+    """Set the FMI type element's attributes that pythonfmu does not write (unit, min, max)."""
+    element = node.find(tag)
+    for key, value in attrs.items():
+        if value is not None:
+            element.set(key, value if isinstance(value, str) else f"{value:.16g}")
+    return node
 
-    def __init__(self, name, unit=None, **kwargs):
+
+class UnitReal(Real):
+    """pythonfmu's Real plus the FMI ``unit``, ``min`` and ``max`` attributes."""
+
+    def __init__(self, name, unit=None, minimum=None, maximum=None, **kwargs):
         super().__init__(name, **kwargs)
-        self.unit = unit
+        self.unit, self.minimum, self.maximum = unit, minimum, maximum
 
     def to_xml(self) -> Element:
-        node = super().to_xml()
-        if self.unit is not None:
-            node.find("Real").set("unit", self.unit)
-        return node
+        return _attributes(super().to_xml(), "Real", unit=self.unit, min=self.minimum,
+                           max=self.maximum)
 
 
-_SHARED_TABLES: dict = {}  # (class, value references -> names, derived) -> the tables, shared
+class BoundedInteger(Integer):
+    """pythonfmu's Integer plus ``min`` and ``max`` (a code such as the drifter model)."""
+
+    def __init__(self, name, minimum=None, maximum=None, **kwargs):
+        super().__init__(name, **kwargs)
+        self.minimum, self.maximum = minimum, maximum
+
+    def to_xml(self) -> Element:
+        return _attributes(super().to_xml(), "Integer",
+                           min=None if self.minimum is None else str(int(self.minimum)),
+                           max=None if self.maximum is None else str(int(self.maximum)))
+
+
+_SHARED_TABLES: dict = {}  # (class, value references -> keys, derived) -> the tables, shared
+
+
+class _NotReal:
+    """The home of a value reference that is not a Real's: set/get through it fail (fmi2Error)."""
+
+    def __getitem__(self, key):
+        raise KeyError("not a Real variable")
+
+    __setitem__ = __getitem__
+
+
+_NOT_REAL = _NotReal()
 
 
 class Slave(Fmi2Slave):
     """Base of the project's slaves: variables by name, batched get/set, outputs kept fresh."""
 
+    #: what an importer runs by default (fmpy simulate, ...): 100 s at the examples' 0.1 s step
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=100.0, step_size=0.1)
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._reals: dict[int, str] = {}
         self._derived: set[int] = set()  # value references of outputs refresh() computes
+        self._routes: dict[str, tuple] = {}  # variable name -> (the dict it lives in, its key)
+        self._keys = self._homes = None  # per value reference: key, and the dict holding it
         self._time = 0.0
         self._stale = True  # outputs not yet recomputed for the current inputs, time and state
 
     # -- declaring -----------------------------------------------------------------------------
-    def parameter(self, name, start, description, unit=None, kind="real"):
+    def parameter(self, name, start, description, unit=None, minimum=None, maximum=None,
+                  kind="real"):
+        """A fixed parameter; ``minimum``/``maximum`` where physics bounds it (FMI min/max)."""
         setattr(self, name, start)
-        var_cls = {"real": UnitReal, "integer": Integer, "boolean": Boolean}[kind]
-        extra = {"unit": unit} if kind == "real" else {}
+        var_cls = {"real": UnitReal, "integer": BoundedInteger, "boolean": Boolean}[kind]
+        extra = {"boolean": {}, "integer": {"minimum": minimum, "maximum": maximum}}.get(
+            kind, {"unit": unit, "minimum": minimum, "maximum": maximum})
         self._declare(var_cls(name, causality=Fmi2Causality.parameter,
                               variability=Fmi2Variability.fixed, initial=Fmi2Initial.exact,
                               description=description, **extra))
@@ -95,14 +138,37 @@ class Slave(Fmi2Slave):
     def vehicle_signals(self, v0_note="", state=("x", "z")):
         """The vehicle role's contract: H, x0, z0, v0; inputs fx, fz, u; outputs x, z, v, a
         (those named in ``state`` are written by start()/advance(), the others by refresh())."""
+        bounds = {"H": (DEPTH_MIN, DEPTH_MAX), "z0": (-DEPTH_MAX, 0.0)}
         for sig, start in zip(signals.INITIAL, (100.0, 0.0, -50.0, 0.0)):
             note = v0_note if sig.name == "v0" else ""
-            self.parameter(sig.name, start, sig.description + note, sig.unit)
+            self.parameter(sig.name, start, sig.description + note, sig.unit,
+                           *bounds.get(sig.name, (None, None)))
         for sig in signals.FLOW:
             self.input(sig.name, 0.0, f"{sig.description} at the drifter", sig.unit)
         self.input(signals.COMMAND.name, 0.0, signals.COMMAND.description, signals.COMMAND.unit)
         for sig in signals.STATE:
             self.output(sig.name, sig.description, sig.unit, derived=sig.name not in state)
+
+    def route(self, name: str, store: dict, key: str | None = None) -> None:
+        """Keep Real variable ``name`` in ``store[key]`` (a dict the model owns, such as a
+        dataclass instance's ``__dict__``) instead of an attribute: set and get then write and
+        read the model's own object, with nothing copied per step."""
+        self._routes[name] = (store, key or name)
+        self._homes = None  # rebuilt at the next set or get
+
+    def _tables(self) -> None:
+        """Per value reference: its key (shared by every instance of the class) and its home."""
+        size = max(self._reals, default=-1) + 1
+        size = max(size, max((v.value_reference for v in self.vars.values()), default=-1) + 1)
+        keys, homes = [None] * size, [_NOT_REAL] * size
+        for vr, name in self._reals.items():
+            store, key = self._routes.get(name, (self.__dict__, name))
+            keys[vr], homes[vr] = key, store
+        shared = (type(self), tuple(keys), frozenset(self._derived))
+        # every instance of a class declares the same variables: share one copy of the tables the
+        # hot path reads (fewer distinct cache lines per instance in large fleets)
+        self._keys, self._derived = _SHARED_TABLES.setdefault(shared, (keys, self._derived))
+        self._homes = homes
 
     def _declare(self, var):
         self.register_variable(var)
@@ -119,10 +185,7 @@ class Slave(Fmi2Slave):
     def exit_initialization_mode(self):
         self.start()
         self._stale = True
-        # every instance of a class declares the same variables: share one copy of the lookup
-        # tables the hot path reads (fewer distinct cache lines per instance in large fleets)
-        key = (type(self), tuple(self._reals.items()), frozenset(self._derived))
-        self._reals, self._derived = _SHARED_TABLES.setdefault(key, (self._reals, self._derived))
+        self._tables()  # start() may have routed variables to the model's objects
 
     def start(self) -> None:
         """Take the parameters: called once when initialisation ends."""
@@ -142,18 +205,22 @@ class Slave(Fmi2Slave):
         return True
 
     def set_real(self, vrs, values):
-        # a value reference that is not a Real raises KeyError -> fmi2Error
-        attributes, names = self.__dict__, self._reals
+        # a value reference that is not a Real's raises (KeyError, IndexError) -> fmi2Error
+        if self._homes is None:
+            self._tables()
+        homes, keys = self._homes, self._keys
         for vr, value in zip(vrs, values):
-            attributes[names[vr]] = value
+            homes[vr][keys[vr]] = value
         self._stale = True
 
     def get_real(self, vrs):
         if self._stale and not self._derived.isdisjoint(vrs):
             self.refresh()
             self._stale = False
-        attributes, names = self.__dict__, self._reals
-        return [attributes[names[vr]] for vr in vrs]
+        if self._homes is None:
+            self._tables()
+        homes, keys = self._homes, self._keys
+        return [homes[vr][keys[vr]] for vr in vrs]
 
     # -- description -----------------------------------------------------------------------------
     def to_xml(self, model_options=dict()):
