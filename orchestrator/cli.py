@@ -12,7 +12,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import logging
 import os
+import time
 import sys
 from pathlib import Path
 
@@ -81,6 +83,51 @@ def _load(args):
     from . import mission as mission_mod
 
     return mission_mod.load(args.mission, args.set or [])
+
+
+def _out(args, name: str) -> Path:
+    """--out, or results/<name> (in the current directory) by default."""
+    if args.out is None:
+        args.out = str(Path("results") / name)
+    return Path(args.out)
+
+
+class _Lower(logging.Formatter):
+    """'drifters: warning: ...', as the rest of the command's lines."""
+
+    def format(self, record):
+        record.levelname = record.levelname.lower()
+        return super().format(record)
+
+
+def _verbosity(args) -> None:
+    """-v / -q -> the level of the ``drifters`` loggers (warnings by default) on stderr."""
+    level = {-2: logging.CRITICAL, -1: logging.ERROR, 0: logging.WARNING, 1: logging.INFO}.get(
+        max(-2, min(2, args.verbose - args.quiet)), logging.DEBUG)
+    root = logging.getLogger("drifters")
+    root.setLevel(level)
+    if not root.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(_Lower("drifters: %(levelname)s: %(message)s"))
+        root.addHandler(handler)
+    if getattr(args, "fmi_logging", None):
+        from .fmi_logging import LOGGER, to_stream_or_file
+
+        fmi = logging.getLogger(LOGGER)
+        fmi.setLevel(logging.DEBUG)  # everything the FMUs say goes to the chosen place only
+        fmi.propagate = False
+        for old in list(fmi.handlers):  # an earlier main() in this process
+            fmi.removeHandler(old)
+            old.close()
+        fmi.addHandler(to_stream_or_file(args.fmi_logging))
+
+
+log = logging.getLogger("drifters")
+_T0 = time.perf_counter()  # the CLI's import: -v reports each stage's end from here
+
+
+def _stage(what: str) -> None:
+    log.info("%s at %.3f s", what, time.perf_counter() - _T0)
 
 
 def _gain_report(mission) -> dict:
@@ -180,10 +227,23 @@ def _run_dir(args, mission, source: str, work):
     run.close(None)
 
 
+def _plotter(args, mission):
+    """The plot process, started before the run so it draws while the run steps (or None)."""
+    if args.no_plots:
+        return None
+    from .observers.plot_process import PlotProcess
+
+    try:
+        return PlotProcess(mission, Path(args.out), animate=args.animate)
+    except OSError as exc:  # no child process here: draw in this one after the run
+        log.info("plotting in the main process (%s)", exc)
+        return False
+
+
 def _finish(results, out: Path, trajectories: Path, extra: dict | None = None,
-            animate: bool = False) -> int:
-    """summary.json and plots (not after an interrupt: leave quickly), then the closing line."""
-    from .observers import interrupt, plots, writers
+            plotter=None, animate: bool = False) -> int:
+    """summary.json, then the plots (not after an interrupt: leave quickly), then the closing line."""
+    from .observers import interrupt, writers
 
     summary = results.summary()
     summary["running"] = False
@@ -197,19 +257,28 @@ def _finish(results, out: Path, trajectories: Path, extra: dict | None = None,
         if not results.error:  # a full disk that the records already reported
             raise
     if results.interrupted:
+        if plotter:
+            plotter.abandon()
         return _fail(f"interrupted ({summary['signal']}) at t = {summary['t_end_s']:g} s; "
                      f"{results.rows} records kept in {trajectories}", interrupt.exit_code())
-    if results.rows and not results.error:
-        plots.all_plots(results, out)
-        if animate:
-            from .observers.animation import animate as write_gif
+    _stage(f"run ended (stepping {results.wall_s:.3f} s), summary written")
+    if plotter is not None:
+        if not results.rows:
+            problems = plotter.abandon() if plotter else None
+        elif plotter:
+            problems = plotter.finish(results)
+        else:
+            from .observers.plot_process import draw
 
-            write_gif(results, out / "mission.gif")
-    elif results.rows:
-        try:  # plots of a run that stopped: welcome, but not worth a second error
-            plots.all_plots(results, out)
-        except Exception:  # noqa: BLE001
-            pass
+            try:
+                draw(("mission", results.mission, str(out), animate), results)
+                problems = []
+            except Exception as exc:  # noqa: BLE001 - plots are welcome, not worth a second error
+                problems = [f"plots not drawn: {_one_line(exc)}"]
+        for line in problems or []:
+            if not results.error:
+                log.warning(line)
+        _stage("plots written")
     if results.error:
         return _fail(f"run stopped: {results.error}; {results.rows} records kept in "
                      f"{trajectories}", EXIT_RUN_FAILED)
@@ -267,21 +336,31 @@ def cmd_run(args) -> int:
     from .observers.progress import progress_bar
 
     mission = _load(args)
+    _out(args, mission.name)
     work = limits.check(mission, args.allow_long)
     gains = _gain_report(mission)
     fmus = _fmus(args)
     _check_blocks(mission, fmus)
     if not gains["satisfied"]:
-        print(f"drifters: warning: gains do not satisfy Theorem {gains['theorem']} "
-              f"(A = {gains['A']:g} <= A_max = {gains['A_max']:.4g}, C = {gains['C']:g} >= "
-              f"C_min = {gains['C_min']:.4g} needed); running anyway", file=sys.stderr)
+        log.warning(f"gains do not satisfy Theorem {gains['theorem']} (A = {gains['A']:g} <= "
+                    f"A_max = {gains['A_max']:.4g}, C = {gains['C']:g} >= C_min = "
+                    f"{gains['C_min']:.4g} needed); running anyway")
+    fmi_logger = logging.getLogger("drifters.fmi") if args.fmi_logging else None
     with _run_dir(args, mission, "co-simulation", work) as run:
         recorder = run.recorder()
-        with deferred_sigint() as requested, \
-                progress_bar(mission.simulation.n_steps, mission.name) as update:
-            recorder.should_stop = requested
-            results = cosim.simulate(mission, fmus, progress=update, recorder=recorder)
-        return _finish(results, run.out, run.path, {"gains": gains}, animate=args.animate)
+        plotter = _plotter(args, mission)
+        _stage("mission loaded, plot process started")
+        try:
+            with deferred_sigint() as requested, \
+                    progress_bar(mission.simulation.n_steps, mission.name) as update:
+                recorder.should_stop = requested
+                results = cosim.simulate(mission, fmus, progress=update, recorder=recorder,
+                                         fmi_logger=fmi_logger)
+        except BaseException:
+            if plotter:
+                plotter.abandon()
+            raise
+        return _finish(results, run.out, run.path, {"gains": gains}, plotter, args.animate)
 
 
 def cmd_reference(args) -> int:
@@ -290,15 +369,23 @@ def cmd_reference(args) -> int:
     from .observers.progress import progress_bar
 
     mission = _load(args)
+    _out(args, f"{mission.name}-reference")
     work = limits.check(mission, args.allow_long, reference=True)
     source = reference.source(mission)
     with _run_dir(args, mission, source, work) as run:
         recorder = run.recorder()
-        with deferred_sigint() as requested, \
-                progress_bar(mission.simulation.n_steps, f"{mission.name} (reference)") as update:
-            recorder.should_stop = requested
-            results = reference.simulate(mission, progress=update, recorder=recorder)
-        return _finish(results, run.out, run.path, animate=args.animate)
+        plotter = _plotter(args, mission)
+        try:
+            with deferred_sigint() as requested, \
+                    progress_bar(mission.simulation.n_steps,
+                                 f"{mission.name} (reference)") as update:
+                recorder.should_stop = requested
+                results = reference.simulate(mission, progress=update, recorder=recorder)
+        except BaseException:
+            if plotter:
+                plotter.abandon()
+            raise
+        return _finish(results, run.out, run.path, plotter=plotter, animate=args.animate)
 
 
 def cmd_sweep(args) -> int:
@@ -322,7 +409,7 @@ def cmd_sweep(args) -> int:
                 _check_blocks(m, fmus)
             except Exception as exc:
                 raise type(exc)(f"{plan.path}: mission {m.name}: {exc}") from None
-    out = Path(args.out)
+    out = _out(args, plan.path.stem)
     directory = OutputDir(out)
     started = {"yes": False}
     try:
@@ -348,7 +435,8 @@ def cmd_sweep(args) -> int:
         raise
     finally:
         directory.release()
-    sweep.plot(plan, outcome.rows, out / "sweep.png")
+    if not args.no_plots:
+        sweep.plot(plan, outcome.rows, out / "sweep.png")
     ours = [r for r in outcome.rows if r["key"] in {p.key for p in plan.points}]
     failed = sum(1 for r in ours if r["error"])
     converged = sum(1 for r in ours if r["converged"] == "True")
@@ -413,21 +501,60 @@ def cmd_gains(args) -> int:
     return 0
 
 
+def cmd_guide(args) -> int:
+    from . import guide
+
+    if args.topic is None:
+        print("guides: " + ", ".join(guide.topics()) + "  (drifters guide TOPIC)")
+        return 0
+    try:
+        print(guide.text(args.topic), end="")
+    except KeyError:
+        return _fail(f"guide {args.topic!r}: no such guide (known: {', '.join(guide.topics())})")
+    return 0
+
+
+def _version() -> str:
+    from . import __version__
+
+    return f"drifters {__version__}"
+
+
 def parser() -> argparse.ArgumentParser:
     p = _Parser(prog="drifters", description=__doc__.splitlines()[0])
     p.add_argument("--debug", action="store_true",
                    help="print the Python traceback of an error (anywhere on the line)")
+    p.add_argument("--version", action="version", version=_version())
+
+    def verbosity(sp, default):  # -v / -q before or after the command
+        sp.add_argument("-v", "--verbose", action="count", default=default,
+                        help="more messages (repeatable)")
+        sp.add_argument("-q", "--quiet", action="count", default=default,
+                        help="fewer messages: errors only (repeatable)")
+
+    verbosity(p, 0)
     sub = p.add_subparsers(dest="command", required=True)
+    _add_parser = sub.add_parser
+
+    def add_parser(*a, **kw):
+        sp = _add_parser(*a, **kw)
+        verbosity(sp, argparse.SUPPRESS)
+        return sp
+
+    sub.add_parser = add_parser
 
     def mission_args(sp):
         sp.add_argument("mission", help="mission file (TOML)")
         sp.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
                         help="override a mission value (repeatable)")
 
-    def output_args(sp):
-        sp.add_argument("--out", required=True, help="output directory (one run at a time)")
+    def output_args(sp, default):
+        sp.add_argument("--out", help=f"output directory, one run at a time (default: "
+                                      f"results/{default})")
         sp.add_argument("--format", choices=("csv", "netcdf"), default="csv",
                         help="trajectories.csv (default) or trajectories.nc (CF-1.11 trajectories)")
+        sp.add_argument("--no-plots", action="store_true",
+                        help="no figures (batch runs): trajectories, summary.json only")
 
     def long_args(sp):
         sp.add_argument("--allow-long", action="store_true",
@@ -436,22 +563,27 @@ def parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("run", help="co-simulate a mission on the FMUs")
     mission_args(sp)
-    output_args(sp)
+    output_args(sp, "<mission name>")
     long_args(sp)
     sp.add_argument("--fmu-dir", help="directory of the FMUs (default: build/fmus, built if needed)")
     sp.add_argument("--animate", action="store_true", help="also write mission.gif")
+    sp.add_argument("--fmi-logging", nargs="?", const="-", metavar="FILE",
+                    help="turn the FMUs' logging on; their messages go to FILE (default or '-': "
+                         "stderr)")
     sp.set_defaults(func=cmd_run)
 
     sp = sub.add_parser("reference", help="integrate the mission monolithically (no FMI)")
     mission_args(sp)
-    output_args(sp)
+    output_args(sp, "<mission name>-reference")
     long_args(sp)
     sp.add_argument("--animate", action="store_true", help="also write mission.gif")
     sp.set_defaults(func=cmd_reference)
 
     sp = sub.add_parser("sweep", help="run a grid / Monte Carlo ensemble of missions on Dask")
     sp.add_argument("sweep", help="sweep file (TOML): base mission, [grid] and/or [random]")
-    sp.add_argument("--out", required=True, help="output directory (sweep.csv, sweep.png)")
+    sp.add_argument("--out", help="output directory (sweep.csv, sweep.png; default: "
+                                  "results/<sweep file name>)")
+    sp.add_argument("--no-plots", action="store_true", help="no sweep.png")
     sp.add_argument("--scheduler", metavar="ADDRESS",
                     help="an existing dask-distributed scheduler (default: a local cluster)")
     sp.add_argument("--workers", type=int, metavar="N",
@@ -479,6 +611,11 @@ def parser() -> argparse.ArgumentParser:
     mission_args(sp)
     sp.add_argument("--json", action="store_true", help="print JSON")
     sp.set_defaults(func=cmd_gains)
+
+    sp = sub.add_parser("guide", help="print a guide shipped with the package (mission file, "
+                                      "outputs)")
+    sp.add_argument("topic", nargs="?", help="mission, outputs (default: list them)")
+    sp.set_defaults(func=cmd_guide)
     return p
 
 
@@ -496,6 +633,7 @@ def main(argv: list[str] | None = None) -> int:
         scratch.remove_stale()  # FMU folders of runs that were killed
         args = parser().parse_args([a for a in argv if a != "--debug"])
         args.argv = argv
+        _verbosity(args)
         return args.func(args)
     except SystemExit as exc:  # --help, --version
         return exc.code if isinstance(exc.code, int) else 0

@@ -9,7 +9,8 @@ versions it was written for (``SUPPORTED``; pinned in pyproject.toml):
 - pythonfmu 0.7's double release of its interpreter state at unload, defused before the library
   is closed: ``release_python_state``;
 - pythonfmu's growth of ``sys.path`` (one entry per instantiation): ``folded_sys_path``;
-- fmi2GetRealStatus(fmi2LastSuccessfulTime) where an FMU reports it: ``time_reader``.
+- fmi2GetRealStatus(fmi2LastSuccessfulTime) where an FMU reports it: ``time_reader``;
+- host callbacks whose logger is a Python function, for ``--fmi-logging``: ``logging_callbacks``.
 """
 from __future__ import annotations
 
@@ -177,3 +178,34 @@ def time_reader(slave):
     if fn(slave.component, fmi2LastSuccessfulTime, ref) != 0:
         return None
     return lambda: (fn(slave.component, fmi2LastSuccessfulTime, ref), value.value)
+
+
+_CALLBACKS_ALIVE = []  #: a failed instance is never freed and may still call its logger at exit
+
+
+def logging_callbacks(log_message):
+    """fmi2CallbackFunctions whose logger calls ``log_message(instance, status, category,
+    message)`` (str, int, str, str) for every message an instance logs; fmpy's native proxy
+    formats the printf arguments first (a ctypes callback cannot take C varargs).  They stay
+    alive for the process."""
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from fmpy.logging import addLoggerProxy
+
+    def text(raw) -> str:
+        return raw.decode("utf-8", errors="replace") if raw else ""
+
+    def logger(env, instance, status, category, message):
+        try:
+            log_message(text(instance), int(status), text(category), text(message))
+        except Exception:  # an exception must never cross back into the FMU's C code
+            pass
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(ctypes.byref(cb))
+    _CALLBACKS_ALIVE.append((cb, logger))
+    return cb
