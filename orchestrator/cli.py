@@ -27,14 +27,53 @@ def _load(args) -> mission_mod.Mission:
 
 
 def _gain_report(mission) -> dict:
-    from . import physics
+    from . import dispersion, physics
 
     w, c, d = mission.wave, mission.controller, mission.drifter
     a_max, c_min = physics.gain_limits(d.model_id, c.M, c.epsilon, c.A, w.alpha, w.k, w.omega,
                                        w.H, d.cd_over_m)
     theorem = "6.4" if d.model == "drag" else "5.4"
+    wave = dispersion.describe(w.H, w.alpha, w.k, w.omega)
+    if w.N is not None:
+        wave["N_rad_s"] = w.N
     return {"theorem": theorem, "A": c.A, "C": c.C, "M": c.M, "epsilon": c.epsilon,
-            "A_max": a_max, "C_min": c_min, "satisfied": bool(c.A <= a_max and c.C >= c_min)}
+            "A_max": a_max, "C_min": c_min, "satisfied": bool(c.A <= a_max and c.C >= c_min),
+            "wave": wave,
+            # the controller cancels the water's vertical speed, then adds the depth law's <= M
+            "vertical_speed_m_s": c.M + wave["w_max_m_s"],
+            # far apart, tanh saturates: a drifter moves at about A (alpha pi / H) / 2
+            "drift_m_s": c.A * wave["u_surface_m_s"] / 2,
+            "drift_at_A_max_m_s": a_max * wave["u_surface_m_s"] / 2}
+
+
+SEA_DENSITY_CONTRAST = 30.0  #: [kg/m^3] fresh surface water over abyssal sea water, about
+VEHICLE_SPEEDS = (0.05, 0.3)  #: [m/s] buoyancy-driven vehicles' vertical speeds through the water
+
+
+def _sea_lines(report: dict) -> list[str]:
+    """What the gains mean at sea: the wave's scales and the vehicle speed the law asks for."""
+    w = report["wave"]
+    n = (f"N = {w['N_rad_s']:.4g} rad/s given" if "N_rad_s" in w else
+         f"needs N >= {w['N_required_rad_s']:.4g} rad/s")
+    lines = [f"  wave: period {w['period_s']:.4g} s, wavelength {w['wavelength_m']:.4g} m, "
+             f"mid-depth displacement {w['eta_m']:.4g} m, surface current "
+             f"{w['u_surface_m_s']:.3g} m/s, vertical water speed up to {w['w_max_m_s']:.3g} m/s; "
+             f"{n} (mode 1: {w['N_required_rad_s']:.4g} rad/s, "
+             f"{w['density_contrast_kg_m3']:.3g} kg/m^3 top to bottom)"]
+    if w["density_contrast_kg_m3"] > SEA_DENSITY_CONTRAST:
+        lines.append(f"  not a sea wave: no water column is stratified by more than "
+                     f"~{SEA_DENSITY_CONTRAST:g} kg/m^3")
+    if w["nonlinearity"] >= 1:
+        lines.append(f"  surface current faster than the wave (U/c = pi eta/H = "
+                     f"{w['nonlinearity']:.3g} >= 1): far beyond linear theory; drifters near the "
+                     f"surface are trapped at a wave phase (ERRATA 3)")
+    speed = report["vertical_speed_m_s"]
+    lines.append(f"  vehicle: vertical speed up to M + alpha k = {speed:.3g} m/s"
+                 + (f" (buoyancy-driven vehicles: {VEHICLE_SPEEDS[0]:g}-{VEHICLE_SPEEDS[1]:g} m/s)"
+                    if speed > VEHICLE_SPEEDS[1] else "")
+                 + f"; far-apart drift ~ A alpha pi/(2H) = {report['drift_m_s']:.3g} m/s "
+                   f"({report['drift_at_A_max_m_s']:.3g} m/s at A_max)")
+    return lines
 
 
 def _recorder(mission, source: str, args):
@@ -192,12 +231,15 @@ def cmd_export(args) -> int:
 def cmd_gains(args) -> int:
     report = _gain_report(_load(args))
     if args.json:
-        print(json.dumps({k: report[k] for k in ("A_max", "C_min", "satisfied")}))
+        print(json.dumps({k: report[k] for k in ("A_max", "C_min", "satisfied", "wave",
+                                                 "vertical_speed_m_s", "drift_m_s",
+                                                 "drift_at_A_max_m_s")}))
     else:
         print(f"Theorem {report['theorem']} with M = {report['M']:g} m/s, epsilon = "
               f"{report['epsilon']:g}: A_max = {report['A_max']:.6g}, C_min(A = {report['A']:g}) = "
               f"{report['C_min']:.6g}; mission gains A = {report['A']:g}, C = {report['C']:g}: "
               f"{'satisfied' if report['satisfied'] else 'NOT satisfied'}")
+        print("\n".join(_sea_lines(report)))
     return 0
 
 

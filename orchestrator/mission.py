@@ -13,7 +13,7 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from . import physics
+from . import dispersion, physics
 
 
 class MissionError(ValueError):
@@ -27,6 +27,12 @@ class Wave:
     k: float = 2 * math.pi / 50  #: wavenumber [rad/m]
     omega: float = 2 * math.pi / 50  #: frequency [rad/s]
     phi: float = 0.0  #: initial phase [rad]
+    #: buoyancy frequency [rad/s] of the (uniformly stratified) column; without omega it gives
+    #: omega by mode-1 dispersion (orchestrator/dispersion.py), with omega it checks omega < N
+    N: float | None = None
+    #: vertical displacement amplitude at mid-depth [m], an alternative to alpha:
+    #: alpha = amplitude omega / k (docs/sea.md)
+    amplitude: float | None = None
 
 
 @dataclass(frozen=True)
@@ -174,8 +180,45 @@ def _positive(section: str, obj, *keys: str) -> None:
             raise MissionError(f"{section}.{key}: must be > 0, got {getattr(obj, key)!r}")
 
 
+def _wave_table(table) -> dict:
+    """``[wave]`` with omega from N (mode-1 dispersion) and alpha from amplitude where they are
+    not given; both given: checked against each other (``_validate_wave``)."""
+    if not isinstance(table, dict):
+        return table
+    table = dict(table)
+    defaults = Wave()
+
+    def given(key):
+        return _number("wave", key, table[key]) if key in table else getattr(defaults, key)
+
+    for key in ("H", "k", "N", "amplitude"):
+        if key in table and not given(key) > 0:
+            raise MissionError(f"wave.{key}: must be > 0, got {table[key]!r}")
+    if "N" in table and "omega" not in table:
+        table["omega"] = dispersion.mode1_omega(given("N"), given("k"), given("H"))
+    if "amplitude" in table:
+        alpha = dispersion.alpha_from_amplitude(given("amplitude"), given("k"), given("omega"))
+        if "alpha" in table and not math.isclose(given("alpha"), alpha, rel_tol=1e-9):
+            raise MissionError(f"wave.alpha: {table['alpha']!r} contradicts wave.amplitude = "
+                               f"{table['amplitude']!r} m (which means alpha = {alpha:.6g} "
+                               f"m^2/s); give one of them")
+        table["alpha"] = alpha
+    return table
+
+
+def _validate_wave(w: Wave) -> None:
+    _positive("wave", w, "H", "k", "omega")
+    if w.N is not None and not w.omega < w.N:
+        raise MissionError(f"wave.omega: {w.omega:.6g} rad/s is not below the buoyancy frequency "
+                           f"N = {w.N:.6g} rad/s: no internal wave oscillates that fast")
+    if w.amplitude is not None and not w.amplitude < w.H / math.pi:
+        raise MissionError(f"wave.amplitude: {w.amplitude!r} m is not below H/pi = "
+                           f"{w.H / math.pi:.4g} m: the surface current would outrun the wave "
+                           f"(U/c = pi amplitude/H >= 1), far outside linear theory")
+
+
 def _validate(m: Mission) -> None:
-    _positive("wave", m.wave, "H", "k", "omega")
+    _validate_wave(m.wave)
     if m.drifter.model not in physics.MODELS:
         raise MissionError(f"drifter.model: expected one of {sorted(physics.MODELS)}, "
                            f"got {m.drifter.model!r}")
@@ -335,7 +378,11 @@ def from_table(table: dict, name: str = "mission", base: Path | None = None) -> 
     for key in table:
         if key not in _TOP_LEVEL:
             raise MissionError(f"{key}: unknown section (known: {', '.join(sorted(_TOP_LEVEL))})")
-    parts = {_FIELDS.get(key, key): _section(key, table[key]) for key in _SECTIONS if key in table}
+    sections = dict(table)
+    if "wave" in sections:
+        sections["wave"] = _wave_table(sections["wave"])
+    parts = {_FIELDS.get(key, key): _section(key, sections[key]) for key in _SECTIONS
+             if key in sections}
     mission = Mission(**parts, drifters=_drifters(table.get("drifters", [])),
                       name=str(table.get("name", name)),
                       blocks=_blocks(table.get("blocks", {}), base or Path.cwd()))

@@ -1,0 +1,157 @@
+"""The numbers of docs/sea.md: each sea scenario's gains, wave scales and outcome.
+
+    PYTHONPATH=. python examples/sea/report.py           # runs every scenario (~ 5 min), rewrites
+                                                         # the generated part of docs/sea.md
+    PYTHONPATH=. python examples/sea/report.py --check   # the gains tables only (seconds): exit 1
+                                                         # if docs/sea.md does not hold them
+
+The gains come from the same function as ``drifters gains`` (``cli._gain_report``); the outcomes
+from ``cosim.simulate`` (the FMUs) and ``reference.simulate`` (the monolithic loop) on the mission
+files as they are.  tests/test_sea.py checks the gains tables against docs/sea.md.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+from orchestrator import cli, mission as mission_mod, physics  # noqa: E402
+
+DOC = ROOT / "docs" / "sea.md"
+SCENARIOS = ("shelf", "fjord", "deep")
+PAPER = ("fig2", "fig3")  # for contrast: the paper's set-ups
+BEGIN, END = "<!-- begin: examples/sea/report.py -->", "<!-- end: examples/sea/report.py -->"
+#: theorem-satisfying variants run besides the mission as written (A at the theorem's A_max)
+AT_A_MAX = ("deep",)
+
+
+def mission_path(name: str) -> Path:
+    return ROOT / "examples" / ("sea" if name in SCENARIOS else "") / f"{name}.toml"
+
+
+def _g(x, digits=3) -> str:
+    """x to ``digits`` significant digits, positional (no exponent) from 1e-4 to 1e7."""
+    if x is None:
+        return "-"
+    if x == 0 or not 1e-4 <= abs(x) < 1e7:
+        return f"{x:.{digits}g}"
+    decimals = max(0, digits - 1 - math.floor(math.log10(abs(x))))
+    return f"{round(x, decimals):.{decimals}f}"
+
+
+def _t(x) -> str:
+    return "-" if x is None else f"{x:.0f} s ({x / 3600:.3g} h)"
+
+
+def wave_table() -> str:
+    rows = ["| mission | period | wavelength | phase speed | eta (mid-depth) | U (surface) | "
+            "max w | N needed | density contrast | U/c |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    for name in SCENARIOS + PAPER:
+        w = cli._gain_report(mission_mod.load(mission_path(name)))["wave"]
+        rows.append(f"| {name} | {_g(w['period_s'], 4)} s | {_g(w['wavelength_m'], 4)} m | "
+                    f"{_g(w['phase_speed_m_s'])} m/s | {_g(w['eta_m'])} m | "
+                    f"{_g(w['u_surface_m_s'])} m/s | {_g(w['w_max_m_s'])} m/s | "
+                    f"{_g(w['N_required_rad_s'])} rad/s | {_g(w['density_contrast_kg_m3'])} kg/m^3 | "
+                    f"{_g(w['nonlinearity'], 2)} |")
+    return "\n".join(rows)
+
+
+def gains_table() -> str:
+    rows = ["| mission | theorem | M | vertical speed M + alpha k | A | A_max | C | C_min(A) | "
+            "satisfied | drift at A | drift at A_max |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name in SCENARIOS + PAPER:
+        r = cli._gain_report(mission_mod.load(mission_path(name)))
+        rows.append(f"| {name} | {r['theorem']} | {_g(r['M'])} m/s | "
+                    f"{_g(r['vertical_speed_m_s'])} m/s | {_g(r['A'])} | {_g(r['A_max'], 4)} | "
+                    f"{_g(r['C'])} | {_g(r['C_min'], 3)} | {'yes' if r['satisfied'] else 'no'} | "
+                    f"{_g(r['drift_m_s'])} m/s | {_g(r['drift_at_A_max_m_s'])} m/s |")
+    return "\n".join(rows)
+
+
+def _first_met(results) -> float | None:
+    tol = results.mission.simulation.tolerance
+    below = [t for t, s in zip(results.history_t, results.history_spread) if s < tol]
+    return float(below[0]) if below else None
+
+
+def outcome_row(label: str, results, wall: float) -> str:
+    s = results.summary()
+    ends = s["phase_end_s"]
+    mp = s["meeting_point"] or {}
+    status = "error: " + s["error"] if s["error"] else (
+        "surfaced together" if s["surfaced"] else "met, not surfaced" if _first_met(results)
+        else "no rendezvous")
+    return (f"| {label} | {s['source']} | {status} | {_t(ends.get('estimate'))} | "
+            f"{_t(_first_met(results))} | {_t(ends.get('rendezvous'))} | "
+            f"({_g(mp.get('x'), 5)}, {_g(mp.get('z'), 4)}) m | {_g(mp.get('spread_m'), 2)} m | "
+            f"{_t(s['t_surfaced_s'])} | {_g(s['surface_spread_m'], 2)} m | "
+            f"{_g(s['spread_m'], 2)} m | {wall:.0f} s |")
+
+
+def outcomes() -> str:
+    from orchestrator import build, cosim, reference
+
+    fmus = build.ensure_built()
+    rows = ["| mission | run | outcome | estimated by | spread < tolerance at | ready at | "
+            "meeting point | spread there | surfaced at | spread at surface | final spread | "
+            "wall |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name in SCENARIOS:
+        variants = [(name, mission_mod.load(mission_path(name)))]
+        if name in AT_A_MAX:
+            base = variants[0][1]
+            r = cli._gain_report(base)
+            a = math.floor(r["A_max"] * 1e4) / 1e4
+            w, d = base.wave, base.drifter
+            c = math.ceil(physics.derivative_bound(d.model_id, a, w.alpha, w.k, w.omega, w.H,
+                                                   d.cd_over_m) * (1 + base.controller.epsilon)
+                          * 1e5) / 1e5  # C_min(A)
+            variants.append((f"{name}, A = {a:g}, C = {c:g} (Theorem 5.4 holds)",
+                             mission_mod.load(mission_path(name),
+                                              [f"controller.A={a}", f"controller.C={c}"])))
+        for label, m in variants:
+            for run in (lambda m: cosim.simulate(m, fmus), reference.simulate):
+                started = time.perf_counter()
+                results = run(m)
+                rows.append(outcome_row(label, results, time.perf_counter() - started))
+                print(rows[-1], flush=True)
+    return "\n".join(rows)
+
+
+def generated(with_outcomes: str) -> str:
+    return "\n\n".join([BEGIN, "### The waves", wave_table(), "### What `drifters gains` says",
+                        gains_table(), "### What happens", with_outcomes, END])
+
+
+def current_outcomes(text: str) -> str:
+    part = text[text.index("### What happens"):text.index(END)]
+    return part.split("\n", 1)[1].strip()
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--check", action="store_true", help="check the gains tables only")
+    args = p.parse_args(argv)
+    text = DOC.read_text()
+    if args.check:
+        missing = [t for t in (wave_table(), gains_table()) if t not in text]
+        if missing:
+            print(f"{DOC}: out of date; run examples/sea/report.py", file=sys.stderr)
+            return 1
+        return 0
+    block = generated(outcomes())
+    text = DOC.read_text()  # again: it may have been edited during the runs
+    head, tail = text.split(BEGIN)[0], text.split(END)[1]
+    DOC.write_text(head + block + tail)
+    print(f"wrote {DOC}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
