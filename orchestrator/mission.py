@@ -13,7 +13,7 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from . import dispersion, physics
+from fmus.model import dispersion, vehicle
 
 
 class MissionError(ValueError):
@@ -28,7 +28,7 @@ class Wave:
     omega: float = 2 * math.pi / 50  #: frequency [rad/s]
     phi: float = 0.0  #: initial phase [rad]
     #: buoyancy frequency [rad/s] of the (uniformly stratified) column; without omega it gives
-    #: omega by mode-1 dispersion (orchestrator/dispersion.py), with omega it checks omega < N
+    #: omega by mode-1 dispersion (fmus/model/dispersion.py), with omega it checks omega < N
     N: float | None = None
     #: vertical displacement amplitude at mid-depth [m], an alternative to alpha:
     #: alpha = amplitude omega / k (docs/sea.md)
@@ -42,7 +42,7 @@ class DrifterModel:
 
     @property
     def model_id(self) -> int:
-        return physics.MODELS[self.model]
+        return vehicle.MODELS[self.model]
 
 
 @dataclass(frozen=True)
@@ -219,8 +219,8 @@ def _validate_wave(w: Wave) -> None:
 
 def _validate(m: Mission) -> None:
     _validate_wave(m.wave)
-    if m.drifter.model not in physics.MODELS:
-        raise MissionError(f"drifter.model: expected one of {sorted(physics.MODELS)}, "
+    if m.drifter.model not in vehicle.MODELS:
+        raise MissionError(f"drifter.model: expected one of {sorted(vehicle.MODELS)}, "
                            f"got {m.drifter.model!r}")
     if m.drifter.model == "drag" and not m.drifter.cd_over_m > 0:
         raise MissionError(f"drifter.cd_over_m: the drag model needs cd_over_m > 0, "
@@ -286,11 +286,12 @@ def _drifters(rows) -> tuple[Start, ...]:
 
 
 def _block_fmu(where: str, name: str, base: Path) -> Path:
-    """A path to an FMU file (relative to the mission), or one of this project's block names."""
+    """A path to an FMU file (relative to the mission), or one of this project's block names (its
+    path in build/fmus; parsing builds nothing: the run builds it if needed, cosim.blocks_for)."""
     from . import build
 
     if not name.endswith(".fmu") and name in build.ALL_BLOCKS:
-        return build.ensure_built(blocks=(name,))[name]
+        return build.fmu_path(name)
     fmu = (base / name).resolve()
     if not fmu.is_file():
         raise MissionError(f"{where}.fmu: no such file {fmu} (project blocks: "

@@ -18,12 +18,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from . import autonomy, estimation, physics
+
+from fmus.model import autonomy, sensors, signals
+from fmus.model.settings import Settings
 from .mission import Mission
 
 OCEAN, VEHICLE, CONTROLLER = "wave_field", "drifter", "controller"
 ROLES = (OCEAN, VEHICLE, CONTROLLER)
-ESTIMATES = ("alpha_hat", "k_hat", "omega_hat", "phi_hat")
 BLOCK_ROLE = {"ocean": OCEAN, "vehicle": VEHICLE, "controller": CONTROLLER}  # mission name -> role
 
 
@@ -60,16 +61,31 @@ def names(i: int) -> tuple[str, str, str]:
     return f"ocean{i}", f"vehicle{i}", f"ctrl{i}"
 
 
+def controller_settings(mission: Mission, position: int, index: int) -> Settings:
+    """The Settings of drifter ``index``, at ``position`` along the line (0 = smallest initial x):
+    the one mapping from a mission to a controller, for the FMU and the reference alike."""
+    w, c, d, plan = mission.wave, mission.controller, mission.drifter, mission.plan
+    # the truth sizes the simulated sensor noise only (docs/estimation.md)
+    scales = sensors.signal_scales(w.H, w.alpha, w.k, w.omega)
+    return Settings(model=d.model_id, H=w.H, cd_over_m=d.cd_over_m, A=c.A, C=c.C, M=c.M,
+                    has_left=position > 0, has_right=position < len(mission.drifters) - 1,
+                    tolerance=mission.simulation.tolerance, dwell_time=plan.dwell_time,
+                    estimate=plan.estimate, surface=plan.surface, alpha=w.alpha, k=w.k,
+                    omega=w.omega, phi=w.phi, z1=plan.z1, z2=plan.z2, noise=plan.noise,
+                    seed=plan.seed * 100003 + index,
+                    scales=tuple(scales[name] for name in sensors.SIGNALS))
+
+
 def build(mission: Mission) -> System:
     """Instances and wiring for the mission's drifters, neighbours along the initial-x line."""
-    w, dm, c = mission.wave, mission.drifter, mission.controller
+    w, dm = mission.wave, mission.drifter
     order = mission.order
     n = len(order)
-    plan = mission.plan
-    # the truth sizes the simulated sensor noise only (docs/estimation.md)
-    scales = {f"scale_{k}": v for k, v in
-              estimation.signal_scales(w.H, w.alpha, w.k, w.omega).items()}
-    flow = ("fx", "fz", *(physics.GRADIENT if mission.simulation.coupling == "extrapolated" else ()))
+    sig = signals
+    position, state = sig.names(sig.POSITION), sig.names(sig.STATE)  # (x, z), (x, z, v, a)
+    flow = (*sig.names(sig.FLOW),
+            *(sig.GRADIENT_NAMES if mission.simulation.coupling == "extrapolated" else ()))
+    u = sig.COMMAND.name
     instances, connections = [], []
     for pos, i in enumerate(order):
         start = mission.drifters[i]
@@ -78,55 +94,49 @@ def build(mission: Mission) -> System:
             Instance(ocean, OCEAN, dict(H=w.H, alpha=w.alpha, k=w.k, omega=w.omega, phi=w.phi)),
             Instance(vehicle, VEHICLE, dict(model=dm.model_id, cd_over_m=dm.cd_over_m, H=w.H,
                                            x0=start.x, z0=start.z, v0=start.v)),
-            Instance(ctrl, CONTROLLER, dict(
-                model=dm.model_id, A=c.A, C=c.C, M=c.M, H=w.H, alpha=w.alpha, k=w.k,
-                omega=w.omega, phi=w.phi, cd_over_m=dm.cd_over_m, has_left=pos > 0,
-                has_right=pos < n - 1, estimate=plan.estimate, surface=plan.surface,
-                tolerance=mission.simulation.tolerance, dwell_time=plan.dwell_time,
-                z1=plan.z1 or 0.0, z2=plan.z2 or 0.0, noise=plan.noise,
-                seed=plan.seed * 100003 + i, **scales)),
+            Instance(ctrl, CONTROLLER, controller_settings(mission, pos, i).to_parameters()),
         ]
         wire = lambda s, d: connections.append(Connection(s, d))  # noqa: E731
-        wire((vehicle, "x"), (ocean, "x"))
-        wire((vehicle, "z"), (ocean, "z"))
+        for var in position:
+            wire((vehicle, var), (ocean, var))
         for var in flow:  # the gradient if both sides have it
             wire((ocean, var), (vehicle, var))
-        for var in ("x", "z", "v", "a"):
-            wire((vehicle, var), (ctrl, var))
-        wire((ocean, "fz"), (ctrl, "fz"))
-        for side, npos in (("left", pos - 1), ("right", pos + 1)):
+        for var in sig.names(sig.OWN):  # own state from the vehicle, fz from the ocean
+            wire((vehicle if var in state else ocean, var), (ctrl, var))
+        for side, npos, heard in (("left", pos - 1, autonomy.FROM_LEFT),
+                                  ("right", pos + 1, autonomy.FROM_RIGHT)):
             if 0 <= npos < n:
-                neighbour = names(order[npos])[1]
-                for var in ("x", "v", "a"):
-                    wire((neighbour, var), (ctrl, f"{var}_{side}"))
-                heard = autonomy.FROM_LEFT if side == "left" else autonomy.FROM_RIGHT
+                _, their_vehicle, their_ctrl = names(order[npos])
+                for var in sig.names(sig.NEIGHBOUR):
+                    wire((their_vehicle, var), (ctrl, sig.neighbour_input(var, side)))
                 for var in heard:
-                    wire((names(order[npos])[2], var), (ctrl, f"{var}_{side}"))
-        wire((ctrl, "u"), (vehicle, "u"))
+                    wire((their_ctrl, var), (ctrl, sig.neighbour_input(var, side)))
+        wire((ctrl, u), (vehicle, u))
 
     line = [names(i) for i in order]
     inputs_of = {}
     for conn in connections:
         inputs_of.setdefault(conn.dst[0], []).append(conn.dst[1])
-    ctrl_inputs = lambda name: tuple(inputs_of[name])  # noqa: E731
+    ctrl_out = (*sig.names(sig.CONTROL), *sig.names(sig.BROADCAST))
+    feedthrough = tuple(v for v in state if v not in position)  # v, a: the flow's images
 
     schedule = [
-        Phase("set", tuple((o, ("x", "z")) for o, _, _ in line)),
+        Phase("set", tuple((o, position) for o, _, _ in line)),
         Phase("get", tuple((o, flow) for o, _, _ in line)),
         Phase("set", tuple((v, flow) for _, v, _ in line)),
-        Phase("get", tuple((v, ("v", "a")) for _, v, _ in line)),
-        Phase("set", tuple((c, ctrl_inputs(c)) for _, _, c in line)),
-        Phase("get", tuple((c, ("u", "w", "e", *autonomy.BROADCAST)) for _, _, c in line)),
-        Phase("set", tuple((v, ("u",)) for _, v, _ in line)),
+        Phase("get", tuple((v, feedthrough) for _, v, _ in line)),
+        Phase("set", tuple((c, tuple(inputs_of[c])) for _, _, c in line)),
+        Phase("get", tuple((c, ctrl_out) for _, _, c in line)),
+        Phase("set", tuple((v, (u,)) for _, v, _ in line)),
         Phase("step", tuple((v, ()) for _, v, _ in line)),
-        Phase("get", tuple((v, ("x", "z")) for _, v, _ in line)),
+        Phase("get", tuple((v, position) for _, v, _ in line)),
         Phase("step", tuple((name, ()) for o, _, c in line for name in (o, c))),
     ]
     # after initialisation, read every output another block reads before its producer's first get
-    prologue = [Phase("get", tuple((v, ("x", "z")) for _, v, _ in line)),
-                Phase("get", tuple((c, ("u", "w", "e", *autonomy.BROADCAST)) for _, _, c in line))]
+    prologue = [Phase("get", tuple((v, position) for _, v, _ in line)),
+                Phase("get", tuple((c, ctrl_out) for _, _, c in line))]
     records = {}
-    for signal, role in (("x", 1), ("z", 1), ("v", 1), ("u", 2), ("w", 2), ("e", 2),
-                         ("phase", 2), *((p, 2) for p in ESTIMATES)):
+    for signal, role in ((*((s, 1) for s in state[:3]), *((s, 2) for s in sig.names(sig.CONTROL)),
+                          ("phase", 2), *((p, 2) for p in sig.ESTIMATES))):
         records[signal] = [(names(i)[role], signal) for i in range(len(mission.drifters))]
     return System(instances, connections, prologue, schedule, record_after=5, records=records)

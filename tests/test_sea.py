@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from orchestrator import cli, dispersion, mission as mission_mod, physics
+from fmus.model import dispersion, wave as wave_model
+from orchestrator import cli, mission as mission_mod
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SEA = sorted((ROOT / "examples" / "sea").glob("*.toml"))
@@ -58,7 +59,7 @@ def test_mid_depth_displacement_is_alpha_k_over_omega(z0):
     wave = (H, alpha, k, omega, 0.3)
 
     def rate(p, t):
-        return np.array(physics.flow(p[0], p[1], t, *wave))
+        return np.array(wave_model.flow(p[0], p[1], t, *wave))
 
     p, t, dt = np.array([0.0, z0]), 0.0, 2 * math.pi / omega / 2000
     zs = []
