@@ -92,6 +92,13 @@ class Slave(Fmi2Slave):
         for sig in signals.GRADIENT:
             self.input(sig.name, 0.0, f"{sig.description} at the drifter", sig.unit)
 
+    def engine_parameters(self):
+        """The buoyancy engine's limits, shared by the vehicle slaves (vehicle.engine_step)."""
+        self.parameter("u_max", 0.0, "largest vertical speed through the water (0: no limit); "
+                       "larger commands are clipped", "m/s")
+        self.parameter("tau", 0.0, "response time of the vertical speed to the command "
+                       "(0: at once)", "s")
+
     def vehicle_signals(self, v0_note="", state=("x", "z")):
         """The vehicle role's contract: H, x0, z0, v0; inputs fx, fz, u; outputs x, z, v, a
         (those named in ``state`` are written by start()/advance(), the others by refresh())."""

@@ -30,17 +30,28 @@ def _gain_report(mission) -> dict:
     from fmus.model import control, dispersion
 
     w, c, d = mission.wave, mission.controller, mission.drifter
-    a_max, c_min = control.gain_limits(d.model_id, c.M, c.epsilon, c.A, w.alpha, w.k, w.omega,
-                                       w.H, d.cd_over_m)
-    theorem = "6.4" if d.model == "drag" else "5.4"
     wave = dispersion.describe(w.H, w.alpha, w.k, w.omega)
     if w.N is not None:
         wave["N_rad_s"] = w.N
-    return {"theorem": theorem, "A": c.A, "C": c.C, "M": c.M, "epsilon": c.epsilon,
-            "A_max": a_max, "C_min": c_min, "satisfied": bool(c.A <= a_max and c.C >= c_min),
+    # with a speed limit, the depth law gets what is left once the wave's vertical speed (at
+    # most alpha k) is cancelled: the theorems' M is min(M, u_max - alpha k) (docs/sea.md)
+    M = c.M if d.u_max is None else min(c.M, d.u_max - wave["w_max_m_s"])
+    if M > 0:
+        a_max, c_min = control.gain_limits(d.model_id, M, c.epsilon, c.A, w.alpha, w.k, w.omega,
+                                           w.H, d.cd_over_m)
+    else:  # the vehicle cannot even hold its depth against the wave
+        a_max = 0.0
+        c_min = control.derivative_bound(d.model_id, c.A, w.alpha, w.k, w.omega, w.H,
+                                         d.cd_over_m) * (1 + c.epsilon)
+    theorem = "6.4" if d.model == "drag" else "5.4"
+    speed = c.M + wave["w_max_m_s"]
+    return {"theorem": theorem, "A": c.A, "C": c.C, "M": M, "M_mission": c.M,
+            "u_max": d.u_max, "epsilon": c.epsilon,
+            "A_max": a_max, "C_min": c_min,
+            "satisfied": bool(M > 0 and c.A <= a_max and c.C >= c_min),
             "wave": wave,
             # the controller cancels the water's vertical speed, then adds the depth law's <= M
-            "vertical_speed_m_s": c.M + wave["w_max_m_s"],
+            "vertical_speed_m_s": speed if d.u_max is None else min(speed, d.u_max),
             # far apart, tanh saturates: a drifter moves at about A (alpha pi / H) / 2
             "drift_m_s": c.A * wave["u_surface_m_s"] / 2,
             "drift_at_A_max_m_s": a_max * wave["u_surface_m_s"] / 2}
@@ -68,7 +79,12 @@ def _sea_lines(report: dict) -> list[str]:
                      f"{w['nonlinearity']:.3g} >= 1): far beyond linear theory; drifters near the "
                      f"surface are trapped at a wave phase (ERRATA 3)")
     speed = report["vertical_speed_m_s"]
-    lines.append(f"  vehicle: vertical speed up to M + alpha k = {speed:.3g} m/s"
+    if report["u_max"] is not None:
+        lines.append(f"  vehicle limit u_max = {report['u_max']:g} m/s: the theorem's M is "
+                     f"min(M, u_max - alpha k) = {report['M']:.4g} m/s"
+                     + ("; the theorem cannot be met at all: the vehicle cannot cancel the "
+                        "wave's vertical speed" if report["M"] <= 0 else ""))
+    lines.append(f"  vehicle: vertical speed up to {speed:.3g} m/s"
                  + (f" (buoyancy-driven vehicles: {VEHICLE_SPEEDS[0]:g}-{VEHICLE_SPEEDS[1]:g} m/s)"
                     if speed > VEHICLE_SPEEDS[1] else "")
                  + f"; far-apart drift ~ A alpha pi/(2H) = {report['drift_m_s']:.3g} m/s "
@@ -232,7 +248,7 @@ def cmd_gains(args) -> int:
     report = _gain_report(_load(args))
     if args.json:
         print(json.dumps({k: report[k] for k in ("A_max", "C_min", "satisfied", "wave",
-                                                 "vertical_speed_m_s", "drift_m_s",
+                                                 "M", "u_max", "vertical_speed_m_s", "drift_m_s",
                                                  "drift_at_A_max_m_s")}))
     else:
         print(f"Theorem {report['theorem']} with M = {report['M']:g} m/s, epsilon = "

@@ -59,6 +59,12 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
         Var("model", "parameter", type="Integer", required=False,
             meaning="0 Lagrangian, 1 linear drag"),
         Var("cd_over_m", "parameter", unit="1/s", required=False, meaning="drag over mass"),
+        Var("u_max", "parameter", unit="m/s", required=False,
+            meaning="largest vertical speed through the water (0: no limit); set only when the "
+                    "mission gives [drifter] u_max"),
+        Var("tau", "parameter", unit="s", required=False,
+            meaning="response time of the vertical speed (0: at once); set only when the "
+                    "mission gives [drifter] tau > 0"),
     ),
     CONTROLLER: (
         *_signals(_OWN, "input", prefix="own "),

@@ -39,6 +39,10 @@ class Wave:
 class DrifterModel:
     model: str = "lagrangian"  #: "lagrangian" (3) or "drag" (2)
     cd_over_m: float = 0.0  #: drag parameter over mass [1/s], drag model only
+    #: the buoyancy engine's largest vertical speed through the water [m/s] (None: no limit);
+    #: the controller's M is capped by it and no command exceeds it
+    u_max: float | None = None
+    tau: float = 0.0  #: first-order response time of the vertical speed [s] (0: at once)
 
     @property
     def model_id(self) -> int:
@@ -225,6 +229,11 @@ def _validate(m: Mission) -> None:
     if m.drifter.model == "drag" and not m.drifter.cd_over_m > 0:
         raise MissionError(f"drifter.cd_over_m: the drag model needs cd_over_m > 0, "
                            f"got {m.drifter.cd_over_m!r}")
+    if m.drifter.u_max is not None and not 0 < m.drifter.u_max <= 100.0:
+        raise MissionError(f"drifter.u_max: must lie in (0, 100] m/s (buoyancy engines: "
+                           f"0.05-0.3 m/s), got {m.drifter.u_max!r}")
+    if not 0 <= m.drifter.tau <= 1e5:
+        raise MissionError(f"drifter.tau: must lie in [0, 1e5] s, got {m.drifter.tau!r}")
     if m.drifter.cd_over_m < 0:
         raise MissionError(f"drifter.cd_over_m: must be >= 0, got {m.drifter.cd_over_m!r}")
     _positive("controller", m.controller, "A", "C", "M", "epsilon")

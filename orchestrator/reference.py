@@ -49,6 +49,10 @@ class ReferenceStepper:
         self.x = np.array([d.x for d in start], float)
         self.z = np.clip(np.array([d.z for d in start], float), -w.H, 0.0)
         self.vs = np.array([d.v for d in start], float)
+        # the buoyancy engine (vehicle.engine_*): its speed through the water is a state when tau > 0
+        self.u_max = vehicle.NO_LIMIT if dm.u_max is None else dm.u_max
+        self.tau = dm.tau
+        self.uw = np.zeros(n) if self.tau > 0.0 else None
         self.t = 0.0
         self.sensed = None
 
@@ -78,7 +82,11 @@ class ReferenceStepper:
         v, a, _, fz = self.sensed
         self.decide(t, self.h * self.substeps, self.x, self.z, v, a, fz)
         for j in range(self.substeps):
-            self.x, self.z, self.vs = self.rk4(t + j * self.h, self.h, self.x, self.z, self.vs)
+            if self.uw is None:
+                self.x, self.z, self.vs = self.rk4(t + j * self.h, self.h, self.x, self.z, self.vs)
+            else:
+                self.x, self.z, self.vs, self.uw = self.rk4(t + j * self.h, self.h, self.x,
+                                                            self.z, self.vs, self.uw)
 
     def failures(self) -> dict[int, str]:
         return {int(self.order[i]): lg.failure for i, lg in enumerate(self.logic)
@@ -105,24 +113,34 @@ class ReferenceStepper:
                                       x[r], v[r], a[r])
         return out
 
-    def rhs(self, t, x, z, vs):
+    def rhs(self, t, x, z, vs, uw=None):
+        """Rates of (x, z, v), and of the engine's speed uw when tau > 0."""
         v, a, fx, fz = self.measure(t, x, z, vs)
         u = self.held_u if self.sampled else self.commands(t, x, z, v, a, fz)[0]
-        dz = fz + u
+        dz = fz + (vehicle.engine_command(u, self.u_max) if uw is None else uw)
         held = ((z >= 0.0) & (dz > 0.0)) | ((z <= -self.H) & (dz < 0.0))
         if held.any():  # held in the water column
             dz = np.where(held, 0.0, dz)
-        return v, dz, a
+        if uw is None:
+            return v, dz, a
+        return v, dz, a, vehicle.engine_rate(uw, u, self.u_max, self.tau)
 
-    def rk4(self, t, h, x, z, v):
+    def rk4(self, t, h, x, z, v, *engine):
+        """One RK4 step of (x, z, v) and, when given, the engine's speed."""
         clip = lambda q: np.clip(q, -self.H, 0.0)  # noqa: E731
-        k1 = self.rhs(t, x, z, v)
-        k2 = self.rhs(t + h / 2, x + h / 2 * k1[0], clip(z + h / 2 * k1[1]), v + h / 2 * k1[2])
-        k3 = self.rhs(t + h / 2, x + h / 2 * k2[0], clip(z + h / 2 * k2[1]), v + h / 2 * k2[2])
-        k4 = self.rhs(t + h, x + h * k3[0], clip(z + h * k3[1]), v + h * k3[2])
-        x, z, v = (s + h / 6 * (a + 2 * b + 2 * c + d)
-                   for s, a, b, c, d in zip((x, z, v), k1, k2, k3, k4))
-        return x, clip(z), v
+
+        def at(k, f):  # the state advanced by f along the rates k, z held in the column
+            return (x + f * k[0], clip(z + f * k[1]), v + f * k[2],
+                    *(e + f * ke for e, ke in zip(engine, k[3:])))
+
+        k1 = self.rhs(t, x, z, v, *engine)
+        k2 = self.rhs(t + h / 2, *at(k1, h / 2))
+        k3 = self.rhs(t + h / 2, *at(k2, h / 2))
+        k4 = self.rhs(t + h, *at(k3, h))
+        out = [s + h / 6 * (a + 2 * b + 2 * c + d)
+               for s, a, b, c, d in zip((x, z, v, *engine), k1, k2, k3, k4)]
+        out[1] = clip(out[1])
+        return tuple(out)
 
     def decide(self, t, h, x, z, v, a, fz):
         """Every drifter's logic takes its samples at t; neighbours' broadcasts are one step old."""

@@ -67,13 +67,27 @@ def controller_settings(mission: Mission, position: int, index: int) -> Settings
     w, c, d, plan = mission.wave, mission.controller, mission.drifter, mission.plan
     # the truth sizes the simulated sensor noise only (docs/estimation.md)
     scales = sensors.signal_scales(w.H, w.alpha, w.k, w.omega)
-    return Settings(model=d.model_id, H=w.H, cd_over_m=d.cd_over_m, A=c.A, C=c.C, M=c.M,
+    # the depth law's bound cannot exceed what the vehicle can do (docs/sea.md)
+    M = c.M if d.u_max is None else min(c.M, d.u_max)
+    return Settings(model=d.model_id, H=w.H, cd_over_m=d.cd_over_m, A=c.A, C=c.C, M=M,
+                    u_max=d.u_max,
                     has_left=position > 0, has_right=position < len(mission.drifters) - 1,
                     tolerance=mission.simulation.tolerance, dwell_time=plan.dwell_time,
                     estimate=plan.estimate, surface=plan.surface, alpha=w.alpha, k=w.k,
                     omega=w.omega, phi=w.phi, z1=plan.z1, z2=plan.z2, noise=plan.noise,
                     seed=plan.seed * 100003 + index,
                     scales=tuple(scales[name] for name in sensors.SIGNALS))
+
+
+def engine_parameters(dm) -> dict:
+    """The vehicle's engine limits as its FMU parameters, only those the mission sets (so a
+    mission without them, or a swapped-in vehicle without them, runs as before)."""
+    out = {}
+    if dm.u_max is not None:
+        out["u_max"] = dm.u_max
+    if dm.tau > 0.0:
+        out["tau"] = dm.tau
+    return out
 
 
 def build(mission: Mission) -> System:
@@ -93,7 +107,8 @@ def build(mission: Mission) -> System:
         instances += [
             Instance(ocean, OCEAN, dict(H=w.H, alpha=w.alpha, k=w.k, omega=w.omega, phi=w.phi)),
             Instance(vehicle, VEHICLE, dict(model=dm.model_id, cd_over_m=dm.cd_over_m, H=w.H,
-                                           x0=start.x, z0=start.z, v0=start.v)),
+                                           x0=start.x, z0=start.z, v0=start.v,
+                                           **engine_parameters(dm))),
             Instance(ctrl, CONTROLLER, controller_settings(mission, pos, i).to_parameters()),
         ]
         wire = lambda s, d: connections.append(Connection(s, d))  # noqa: E731

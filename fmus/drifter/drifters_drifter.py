@@ -12,24 +12,30 @@ class Drifter(Slave):
         self.parameter("model", vehicle.LAGRANGIAN, "0 = Lagrangian (3), 1 = linear drag (2)",
                        kind="integer")
         self.parameter("cd_over_m", 0.0, "drag parameter over mass (drag model)", "1/s")
+        self.engine_parameters()
         self.vehicle_signals(" (drag model)")
         self.gradient_inputs()
         self._vs = 0.0          # velocity state (drag model)
+        self._uw = 0.0          # vertical speed through the water (the engine's state, tau > 0)
         self._fx_held = None    # the flow held over the last step (Lagrangian a)
         self._last_dt = 0.0
         self.start()
 
     def start(self):
         self.x, self.z, self._vs = self.x0, min(max(self.z0, -self.H), 0.0), self.v0
+        self._uw = 0.0  # at rest in the water at t = 0
 
     def advance(self, t, dt):
         fx, fz = self.fx, self.fz
-        vx, vz = (self._vs if self.model == vehicle.DRAG else fx), fz + self.u
+        u_end, u_mean = vehicle.engine_step(self._uw, self.u, dt, self.u_max, self.tau)
+        vx = self._vs if self.model == vehicle.DRAG else fx
+        vz = fz + (self._uw if self.tau > 0.0 else u_mean)  # the speed at the step's start
         rx, rz = vehicle.path_rates((self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx,
                                      self.dfz_dz, self.dfz_dt), vx, vz)
         self.x, self.z, self._vs = vehicle.drifter_step_scalar(
-            self.model, self.x, self.z, self._vs, fx, fz, self.u, dt, self.H, self.cd_over_m,
+            self.model, self.x, self.z, self._vs, fx, fz, u_mean, dt, self.H, self.cd_over_m,
             rx, rz)
+        self._uw = u_end
         self._fx_held, self._last_dt = self.fx, dt
 
     def refresh(self):

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-from . import consensus, control, sensors
+from . import consensus, control, sensors, vehicle
 from .estimation import estimator
 from .settings import Settings
 
@@ -104,7 +104,14 @@ class DrifterLogic:
 
     # -- the vertical command at time t (pure) -------------------------------------------------
     def command(self, t, x, z, v, a, fz, xl, vl, al, xr, vr, ar):
-        """(u, w, e) at t: u is the vertical speed through the water."""
+        """(u, w, e) at t: u is the vertical speed through the water, never more than the
+        vehicle's u_max (Settings.M is already capped by it)."""
+        u, w, e = self._command(t, x, z, v, a, fz, xl, vl, al, xr, vr, ar)
+        if self.s.u_max is not None:
+            u = vehicle.engine_command(u, self.s.u_max)
+        return u, w, e
+
+    def _command(self, t, x, z, v, a, fz, xl, vl, al, xr, vr, ar):
         s = self.s
         phase = self.phase
         if phase == RENDEZVOUS:

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, fields
 
 from .sensors import SIGNALS as SENSED
-from .vehicle import LAGRANGIAN
+from .vehicle import LAGRANGIAN, NO_LIMIT
 
 NO_DEPTH = 0.0  #: FMU encoding of "the estimator chooses the depth" (z = 0 is the surface)
 
@@ -40,6 +40,9 @@ class Settings:
     seed: int = 0  #: seed of the sensor noise
     #: scale of each sensed signal (x, z, v, fz, a) for the noise model, sensors.signal_scales
     scales: tuple = (1.0,) * len(SENSED)
+    #: the vehicle's largest vertical speed through the water [m/s]; every command is clipped to
+    #: it (None: no limit; FMU encoding vehicle.NO_LIMIT = 0)
+    u_max: float | None = None
     keep_gain: float = 0.5  #: depth keeping: dz/dt = -keep_gain (z - z_target) [1/s] (not a parameter)
 
     @property
@@ -66,6 +69,8 @@ class Settings:
                 scales[SENSED.index(p.name[6:])] = float(value)
             elif p.name in ("z1", "z2"):
                 kwargs[p.name] = None if value == NO_DEPTH else float(value)
+            elif p.name == "u_max":
+                kwargs[p.name] = None if value <= NO_LIMIT else float(value)
             elif p.name in known:
                 kwargs[p.name] = {"integer": int, "boolean": bool}.get(p.kind, float)(value)
         return cls(**kwargs, scales=tuple(scales))
@@ -84,6 +89,8 @@ class Parameter:
         value = getattr(s, self.name)
         if self.name in ("z1", "z2"):
             return NO_DEPTH if value is None else float(value)
+        if self.name == "u_max":
+            return NO_LIMIT if value is None else float(value)
         return {"integer": int, "boolean": bool}.get(self.kind, float)(value)
 
     def default(self):
@@ -113,6 +120,8 @@ PARAMETERS = (
     Parameter("noise", "real", "1",
               "simulated sensor noise on the estimator's samples, fraction of each scale"),
     Parameter("seed", "integer", None, "seed of the simulated sensor noise"),
+    Parameter("u_max", "real", "m/s", "the vehicle's largest vertical speed through the water "
+              "(0: no limit); every command is clipped to it"),
     *(Parameter(f"scale_{name}", "real", unit,
                 f"scale of the {name} signal for the noise model (docs/estimation.md)")
       for name, unit in zip(SENSED, ("m", "m", "m/s", "m/s", "m/s2"))),

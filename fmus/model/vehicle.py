@@ -99,3 +99,35 @@ def quadratic_drag_step(x, z, v, fx, fz, u, dt, H, cq_over_m):
 def quadratic_drag_acceleration(v, fx, cq_over_m):
     """dv/dt = -c (v - fx)|v - fx| [m/s^2]."""
     return -cq_over_m * (v - fx) * abs(v - fx)
+
+
+# --- the buoyancy engine: largest speed and first-order response (docs/sea.md) ----------------
+
+NO_LIMIT = 0.0  #: u_max encoding of "no speed limit" (an FMU parameter cannot be infinite)
+
+
+def engine_command(u, u_max):
+    """The vertical speed through the water the engine can be asked for: u clipped to
+    [-u_max, u_max]; u_max <= 0 (``NO_LIMIT``) leaves u as it is."""
+    if u_max <= 0.0:
+        return u
+    return math_for(u, u_max).clip(u, -u_max, u_max)
+
+
+def engine_step(u_state, u, dt, u_max, tau, _exp=math.exp):
+    """(speed at the end of the step, mean speed over it) [m/s] of an engine holding the command
+    u over dt, exactly: du_w/dt = (u_c - u_w) / tau with u_c = engine_command(u, u_max), so
+    u_w(s) = u_c + (u_state - u_c) e^(-s/tau) and its mean over dt is
+    u_c + (u_state - u_c) tau (1 - e^(-dt/tau)) / dt.  tau <= 0: u_w = u_c at once.  Both stay
+    within [-u_max, u_max] when u_state does (convex combinations).  Floats."""
+    u_c = engine_command(u, u_max)
+    if tau <= 0.0:
+        return u_c, u_c
+    decay = _exp(-dt / tau)
+    gap = u_state - u_c
+    return u_c + gap * decay, u_c + gap * tau * (1.0 - decay) / dt
+
+
+def engine_rate(u_state, u, u_max, tau):
+    """du_w/dt = (engine_command(u, u_max) - u_state) / tau [m/s^2] (tau > 0), for integrators."""
+    return (engine_command(u, u_max) - u_state) / tau

@@ -10,15 +10,18 @@ class QuadraticDrifter(Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.parameter("cq_over_m", 40.0, "quadratic drag coefficient over mass", "1/m")
+        self.engine_parameters()
         self.vehicle_signals(state=("x", "z", "v"))
         self.start()
 
     def start(self):
         self.x, self.z, self.v = self.x0, min(max(self.z0, -self.H), 0.0), self.v0
+        self._uw = 0.0  # the engine's vertical speed through the water (tau > 0)
 
     def advance(self, t, dt):
+        self._uw, u_mean = vehicle.engine_step(self._uw, self.u, dt, self.u_max, self.tau)
         self.x, self.z, self.v = vehicle.quadratic_drag_step(
-            self.x, self.z, self.v, self.fx, self.fz, self.u, dt, self.H, self.cq_over_m)
+            self.x, self.z, self.v, self.fx, self.fz, u_mean, dt, self.H, self.cq_over_m)
 
     def refresh(self):
         self.a = vehicle.quadratic_drag_acceleration(self.v, self.fx, self.cq_over_m)
