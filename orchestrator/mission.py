@@ -13,7 +13,7 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from fmus.model import vehicle
+from fmus.model import dispersion, vehicle
 
 from . import fleet as fleet_mod
 
@@ -29,12 +29,22 @@ class Wave:
     k: float = 2 * math.pi / 50  #: wavenumber [rad/m]
     omega: float = 2 * math.pi / 50  #: frequency [rad/s]
     phi: float = 0.0  #: initial phase [rad]
+    #: buoyancy frequency [rad/s] of the (uniformly stratified) column; without omega it gives
+    #: omega by mode-1 dispersion (fmus/model/dispersion.py), with omega it checks omega < N
+    N: float | None = None
+    #: vertical displacement amplitude at mid-depth [m], an alternative to alpha:
+    #: alpha = amplitude omega / k (docs/sea.md)
+    amplitude: float | None = None
 
 
 @dataclass(frozen=True)
 class DrifterModel:
     model: str = "lagrangian"  #: "lagrangian" (3) or "drag" (2)
     cd_over_m: float = 0.0  #: drag parameter over mass [1/s], drag model only
+    #: the buoyancy engine's largest vertical speed through the water [m/s] (None: no limit);
+    #: the controller's M is capped by it and no command exceeds it
+    u_max: float | None = None
+    tau: float = 0.0  #: first-order response time of the vertical speed [s] (0: at once)
 
     @property
     def model_id(self) -> int:
@@ -162,6 +172,13 @@ RANGES: dict[str, Range] = {
                         "frequency N, at most ~0.05 rad/s at sea; the paper's examples use "
                         "0.126 rad/s (50 s period) and leave the real ocean there"),
     "wave.phi": Range(-1e4, 1e4, "rad", "a phase; large values only lose precision"),
+    "wave.N": Range(1e-5, 1.0, "rad/s", "buoyancy frequency of the column (ocean: ~1e-3 to "
+                    "0.05 rad/s); omega must stay below it", lo_open=False),
+    "wave.amplitude": Range(0.0, 5000.0, "m", "mid-depth displacement, an alternative to alpha; "
+                            "below H/pi", lo_open=True),
+    "drifter.u_max": Range(0.0, 100.0, "m/s", "the buoyancy engine's largest vertical speed "
+                           "(buoyancy engines: 0.05-0.3 m/s)", lo_open=True),
+    "drifter.tau": Range(0.0, 1e5, "s", "response time of the vertical speed (0: at once)"),
     "drifter.cd_over_m": Range(0.0, 100.0, "1/s", "drag over mass; > 0 for the drag model"),
     "controller.A": Range(0.0, 1.0, "1", "and A < 1/(1 + epsilon), so that w stays inside (-1, 1) (ERRATA 7)",
                           lo_open=True, hi_open=True),
@@ -280,7 +297,51 @@ def _section(name: str, table) -> object:
     return cls(**values)
 
 
+def _positive(section: str, obj, *keys: str) -> None:
+    for key in keys:
+        if not getattr(obj, key) > 0:
+            raise MissionError(f"{section}.{key}: must be > 0, got {getattr(obj, key)!r}")
+
+
+def _wave_table(table) -> dict:
+    """``[wave]`` with omega from N (mode-1 dispersion) and alpha from amplitude where they are
+    not given; both given: checked against each other (``_validate_wave``)."""
+    if not isinstance(table, dict):
+        return table
+    table = dict(table)
+    defaults = Wave()
+
+    def given(key):
+        return _number("wave", key, table[key]) if key in table else getattr(defaults, key)
+
+    for key in ("H", "k", "N", "amplitude"):
+        if key in table and not given(key) > 0:
+            raise MissionError(f"wave.{key}: must be > 0, got {table[key]!r}")
+    if "N" in table and "omega" not in table:
+        table["omega"] = dispersion.mode1_omega(given("N"), given("k"), given("H"))
+    if "amplitude" in table:
+        alpha = dispersion.alpha_from_amplitude(given("amplitude"), given("k"), given("omega"))
+        if "alpha" in table and not math.isclose(given("alpha"), alpha, rel_tol=1e-9):
+            raise MissionError(f"wave.alpha: {table['alpha']!r} contradicts wave.amplitude = "
+                               f"{table['amplitude']!r} m (which means alpha = {alpha:.6g} "
+                               f"m^2/s); give one of them")
+        table["alpha"] = alpha
+    return table
+
+
+def _validate_wave(w: Wave) -> None:
+    _positive("wave", w, "H", "k", "omega")
+    if w.N is not None and not w.omega < w.N:
+        raise MissionError(f"wave.omega: {w.omega:.6g} rad/s is not below the buoyancy frequency "
+                           f"N = {w.N:.6g} rad/s: no internal wave oscillates that fast")
+    if w.amplitude is not None and not w.amplitude < w.H / math.pi:
+        raise MissionError(f"wave.amplitude: {w.amplitude!r} m is not below H/pi = "
+                           f"{w.H / math.pi:.4g} m: the surface current would outrun the wave "
+                           f"(U/c = pi amplitude/H >= 1), far outside linear theory")
+
+
 def _validate(m: Mission) -> None:
+    _validate_wave(m.wave)
     w = m.wave
     if m.drifter.model not in vehicle.MODELS:
         raise MissionError(f"drifter.model: expected one of {sorted(vehicle.MODELS)}, "
@@ -476,7 +537,11 @@ def from_table(table: dict, name: str = "mission", base: Path | None = None) -> 
     if not isinstance(title, str) or not 0 < len(title) <= 200 or not title.isprintable():
         raise MissionError(f"name: expected a printable string of 1 to 200 characters, "
                            f"got {_show(title)}")
-    parts = {_FIELDS.get(key, key): _section(key, table[key]) for key in _SECTIONS if key in table}
+    sections = dict(table)
+    if "wave" in sections:  # omega from N, alpha from amplitude (fmus/model/dispersion.py)
+        sections["wave"] = _wave_table(sections["wave"])
+    parts = {_FIELDS.get(key, key): _section(key, sections[key]) for key in _SECTIONS
+             if key in sections}
     drifters = _drifters(table.get("drifters", []))
     if "fleet" in table:  # [fleet]: a line or a random box of drifters, after any [[drifters]]
         try:
