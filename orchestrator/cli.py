@@ -4,12 +4,14 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import os
 import sys
 from pathlib import Path
 
 from . import build as fmu_build
 from .mission import MissionError
 from . import mission as mission_mod
+from . import system as system_mod
 
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 1
@@ -104,7 +106,27 @@ def cmd_run(args) -> int:
     from .observers.interrupt import deferred_sigint
     from .observers.progress import progress_bar
 
+    transport = None
+    if args.mpi:  # every rank checks its input alike; only rank 0 speaks and writes
+        try:
+            from .transport import MPITransport
+
+            transport = MPITransport()
+        except ImportError as exc:
+            return _fail(f"--mpi: needs mpi4py and an MPI library (pip install "
+                         f"'drifters-cosim[mpi]'; docs/performance.md): {exc}")
+        if transport.rank:
+            sys.stderr = open(os.devnull, "w")
     mission = _load(args)
+    if not 1 <= args.processes <= len(mission.drifters) or (args.mpi and args.processes > 1):
+        return _fail(f"--processes: must be 1 to {len(mission.drifters)} (the mission's drifters)"
+                     f" and not given with --mpi, got {args.processes}")
+    if transport is not None and not 1 <= transport.size <= len(mission.drifters):
+        return _fail(f"--mpi: {transport.size} ranks for {len(mission.drifters)} drifters")
+    if transport is not None and transport.rank:
+        from .shards import serve
+
+        return transport.finish(serve(transport, system_mod.build(mission)))
     gains = _gain_report(mission)
     if not gains["satisfied"]:
         print(f"drifters: warning: gains do not satisfy Theorem {gains['theorem']} "
@@ -115,8 +137,10 @@ def cmd_run(args) -> int:
     with deferred_sigint() as requested, \
             progress_bar(mission.simulation.n_steps, mission.name) as update:
         recorder.should_stop = requested
-        results = cosim.simulate(mission, fmus, progress=update, recorder=recorder)
-    return _finish(results, Path(args.out), path, {"gains": gains}, animate=args.animate)
+        results = cosim.simulate(mission, fmus, progress=update, recorder=recorder,
+                                 processes=args.processes, transport=transport)
+    code = _finish(results, Path(args.out), path, {"gains": gains}, animate=args.animate)
+    return transport.finish(code) if transport is not None else code
 
 
 def cmd_reference(args) -> int:
@@ -220,6 +244,10 @@ def parser() -> argparse.ArgumentParser:
     output_args(sp)
     sp.add_argument("--fmu-dir", help="directory of the FMUs (default: build/fmus, built if needed)")
     sp.add_argument("--animate", action="store_true", help="also write mission.gif")
+    sp.add_argument("--processes", type=int, default=1, metavar="N",
+                    help="cut the line of drifters into N shards, one process each (same results)")
+    sp.add_argument("--mpi", action="store_true",
+                    help="one shard per MPI rank: mpirun -n K drifters run MISSION --mpi ...")
     sp.set_defaults(func=cmd_run)
 
     sp = sub.add_parser("reference", help="integrate the mission monolithically (no FMI)")

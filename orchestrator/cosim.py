@@ -35,12 +35,15 @@ def mission_over(phase: np.ndarray) -> str | None:
 
 
 def simulate(mission: Mission, fmus: dict[str, Path] | None = None, progress=None,
-             recorder: Recorder | None = None) -> Results:
+             recorder: Recorder | None = None, processes: int = 1, transport=None) -> Results:
     """Co-simulate the mission on the FMUs; the run ends at stop_time, when every drifter has
     surfaced, or when an estimator fails (the error says which drifter and why).
 
     Records go to ``recorder`` (default: all kept in memory); it is closed here however the run
     ends, so its files hold every record made, also after a fault or a KeyboardInterrupt.
+    ``processes`` > 1 cuts the line of drifters into that many shards run by local processes,
+    ``transport`` (an ``orchestrator.transport.Transport`` of rank 0) into its ranks
+    (orchestrator/shards.py); the results are the same.
     """
     system = system_mod.build(mission)
     recorder = recorder or Recorder(mission, "co-simulation")
@@ -52,7 +55,12 @@ def simulate(mission: Mission, fmus: dict[str, Path] | None = None, progress=Non
         return outcome["why"]
 
     sim = mission.simulation
-    master = Master(system, blocks_for(mission, fmus))
+    if processes > 1 or transport is not None:
+        from .shards import ShardedMaster
+
+        master = ShardedMaster(system, blocks_for(mission, fmus), processes, transport)
+    else:
+        master = Master(system, blocks_for(mission, fmus))
     error, interrupted, started = "stopped by an unexpected error", False, time.perf_counter()
     try:
         try:

@@ -42,9 +42,13 @@ class InterfaceError(MasterError):
 
 
 class Fault(MasterError):
-    def __init__(self, message: str, instance: str | None = None, t: float | None = None):
+    def __init__(self, message: str, instance: str | None = None, t: float | None = None,
+                 where: tuple | None = None):
         super().__init__(message)
         self.instance, self.t = instance, t
+        # where in the step: ("call", schedule index or None in the prologue), ("output",
+        # (instance, variable)) or ("clock", None); shards order simultaneous faults by it
+        self.where = where
 
 
 def _this_platform_only(member: str) -> bool:
@@ -273,8 +277,7 @@ class Master:
         def slot(instance: str, var: str) -> int:
             return slots.setdefault((instance, var), len(slots))
 
-        def present(instance: str, var: str) -> bool:
-            return var in self.instances[instance].image.variables
+        present = self.has
 
         connections = [c for c in self.system.connections if present(*c.src) and present(*c.dst)]
         # an output nobody reads (its input is missing, e.g. a vehicle without the flow gradient,
@@ -353,6 +356,16 @@ class Master:
         self._prologue, self._schedule = compiled[:n_pro], compiled[n_pro:]
         self._clocks = [c for c in (self._clock(live) for live in self.instances.values()) if c]
 
+    def has(self, instance: str, var: str) -> bool:
+        """Whether the instance's FMU has the variable (another shard's instance: its role's)."""
+        live = self.instances.get(instance)
+        image = live.image if live is not None else self.images[self.system.external[instance]]
+        return var in image.variables
+
+    def slot_of(self, instance: str, var: str) -> int | None:
+        """The buffer index holding a variable's value (None if it has none); set up only."""
+        return self._slots.get((instance, var))
+
     @staticmethod
     def _clock(live: _Instance):
         """(instance, reader) of fmi2LastSuccessfulTime, or None where the FMU does not report it."""
@@ -406,10 +419,14 @@ class Master:
         live, what = who[index]
         if stepping:
             self.steps_done += index
+        where = ("call", next((k for k, p in enumerate(self._schedule) if p[1] is calls), None))
         if exc is not None:
             live.failed = True
-            raise Fault(f"{live.name}: {what} failed at t={t:g} s: {exc}", live.name, t) from None
-        raise self._fault(live, what, status, t)
+            raise Fault(f"{live.name}: {what} failed at t={t:g} s: {exc}", live.name, t,
+                        where) from None
+        fault = self._fault(live, what, status, t)
+        fault.where = where
+        raise fault
 
     def _check_finite(self, t: float) -> None:
         live = self.buffer[: self._live_slots]
@@ -418,7 +435,8 @@ class Master:
             produced = self._output_order[bad[self._output_order]]  # in call order, not copies
             at = produced[0] if produced.size else np.nonzero(bad)[0][0]
             (inst, var), = [k for k, i in self._slots.items() if i == at]
-            raise Fault(f"{inst}: output {var} = {self.buffer[at]} at t={t:g} s", inst, t)
+            raise Fault(f"{inst}: output {var} = {self.buffer[at]} at t={t:g} s", inst, t,
+                        ("output", (inst, var)))
 
     def _check_clocks(self, t: float) -> None:
         """Every slave that reports its time must have reached the master's."""
@@ -426,19 +444,24 @@ class Master:
             status, reported = read()
             if status == 0 and abs(reported - t) > 1e-9 * max(1.0, abs(t)):
                 raise Fault(f"{live.name}: reports time {reported:g} s after stepping to t={t:g} s "
-                            f"(time does not advance)", live.name, t)
+                            f"(time does not advance)", live.name, t, ("clock", None))
 
-    def run(self, step: float, n_steps: int, record_every: int, on_record, on_progress=None):
+    def run(self, step: float, n_steps: int, record_every: int, on_record, on_progress=None,
+            on_exchange=None):
         """Step n_steps times; call on_record(t, values-by-signal) every record_every steps.
 
         A truthy return from on_record ends the run there (returns that time; None otherwise).
         Raises Fault on a failed call or a non-finite value; everything recorded before stays.
+        ``on_exchange(t)``, for a shard's sub-system, runs every step just before phase
+        ``system.exchange_at`` (it puts the neighbour shards' values into ``buffer``).
         """
         tc = self._t
         self._h.value = step
         tc.value = 0.0
         self._run_phases(self._prologue, 0.0)
         before = self._schedule[: self.system.record_after + 1]
+        if on_exchange is not None:
+            ahead, before = before[: self.system.exchange_at], before[self.system.exchange_at:]
         after = self._schedule[self.system.record_after + 1:]
         record = self.record_slots
         buf = self.buffer
@@ -447,6 +470,9 @@ class Master:
             t = n * step
             self.t = t
             tc.value = t
+            if on_exchange is not None:
+                run_phases(ahead, t)
+                on_exchange(t)
             run_phases(before, t)
             check(t)  # every step: the first bad output in call order is where a fault started
             if n % record_every == 0 or n == n_steps:

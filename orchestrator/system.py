@@ -54,6 +54,11 @@ class System:
     schedule: list[Phase]  # every step, in order
     record_after: int  # index in schedule after which the step's start time is recorded
     records: dict[str, list[tuple[str, str]]] = field(default_factory=dict)  # signal -> per drifter
+    order: list[int] = field(default_factory=list)  # drifter indices along the line
+    # a shard's sub-system (``cut``): instances of other shards it reads or feeds -> their role,
+    # and the schedule index before which the neighbours' values must be in the buffer
+    external: dict[str, str] = field(default_factory=dict)
+    exchange_at: int | None = None
 
 
 def names(i: int) -> tuple[str, str, str]:
@@ -129,4 +134,40 @@ def build(mission: Mission) -> System:
     for signal, role in (("x", 1), ("z", 1), ("v", 1), ("u", 2), ("w", 2), ("e", 2),
                          ("phase", 2), *((p, 2) for p in ESTIMATES)):
         records[signal] = [(names(i)[role], signal) for i in range(len(mission.drifters))]
-    return System(instances, connections, prologue, schedule, record_after=5, records=records)
+    return System(instances, connections, prologue, schedule, record_after=5, records=records,
+                  order=list(order))
+
+
+def cut(system: System, lo: int, hi: int) -> System:
+    """The shard of line positions lo..hi-1: its instances, every call on them in the same
+    order (phases kept, empty or not, so indices match), its drifters' records, and as
+    ``external`` the other shards' instances it reads from or feeds (orchestrator/shards.py).
+
+    ``exchange_at`` is the first phase that reads a value produced in another shard; every
+    such value is read there (checked), so one exchange per step, just before it, suffices.
+    """
+    keep = {name for i in system.order[lo:hi] for name in names(i)}
+    roles = {inst.name: inst.role for inst in system.instances}
+    connections = [c for c in system.connections if c.src[0] in keep or c.dst[0] in keep]
+    external = {name: roles[name] for c in connections for name in (c.src[0], c.dst[0])
+                if name not in keep}
+    only = lambda phases: [Phase(p.kind, tuple(c for c in p.calls if c[0] in keep))  # noqa: E731
+                           for p in phases]
+    schedule = only(system.schedule)
+    fed = {c.dst: c.src for c in connections if c.dst[0] in keep and c.src[0] not in keep}
+    reading = [k for k, p in enumerate(schedule) if p.kind == "set"
+               and any((inst, v) in fed for inst, vs in p.calls for v in vs)]
+    exchange_at = reading[0] if reading else None
+    for k in reading[1:]:  # a later read of a value its producer fetched again meanwhile: stale
+        sources = {fed[(inst, v)] for inst, vs in schedule[k].calls for v in vs if (inst, v) in fed}
+        refetched = [key for p in system.schedule[exchange_at:k] if p.kind == "get"
+                     for inst, vs in p.calls for key in ((inst, v) for v in vs) if key in sources]
+        if refetched:
+            raise ValueError(f"internal: {refetched[0]} is read by another shard after the "
+                             f"exchange point and produced again before that")
+    if exchange_at is not None and exchange_at > system.record_after:
+        raise ValueError("internal: shards exchange after the record point")
+    records = {sig: [key for key in keys if key[0] in keep] for sig, keys in system.records.items()}
+    return System([inst for inst in system.instances if inst.name in keep], connections,
+                  only(system.prologue), schedule, system.record_after, records,
+                  order=list(system.order[lo:hi]), external=external, exchange_at=exchange_at)
