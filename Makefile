@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup fmus run test bench readmes clean
+.PHONY: setup fmus mpi run test bench readmes clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,6 +17,14 @@ setup: $(STAMP)
 fmus: setup
 	$(BIN)/drifters build
 
+# the --mpi shards' tests: Open MPI from Debian's packages (as root, ~1 min) and mpi4py; where
+# that is impossible the tests are skipped and say why
+mpi: setup
+	@command -v mpirun >/dev/null || { command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ] && \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+		openmpi-bin libopenmpi-dev >/dev/null; } || echo "make mpi: no MPI installed (needs root and apt-get)"
+	@command -v mpirun >/dev/null && $(BIN)/python -m pip install --quiet -e '.[test,mpi]' || true
+
 run: fmus
 	$(BIN)/drifters run examples/fig2.toml --out results/fig2
 
@@ -26,6 +34,8 @@ test: fmus
 bench: fmus
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/sweep_speedup.py
+	$(BIN)/python benchmarks/shard_speedup.py
+	$(BIN)/python benchmarks/shard_cost.py
 
 readmes: setup  # fmus/<block>/README.md from the built FMUs (a test checks they are current)
 	$(BIN)/python -m orchestrator.fmu_readme

@@ -5,6 +5,7 @@ import json
 import multiprocessing
 import os
 import pathlib
+import shutil
 import signal
 import subprocess
 import sys
@@ -265,3 +266,73 @@ def test_ctrl_c_stops_every_shard_and_keeps_the_records(tmp_path, fmus):
     assert summary["interrupted"] and len(rows) - 1 == summary["records"] >= 1024
     with pytest.raises(ProcessLookupError):
         os.killpg(proc.pid, 0)  # nobody of its group is left
+
+
+# -- MPI (mpirun on this machine: shared memory, and TCP over the loopback interface) -----------
+
+def _mpi_missing() -> str | None:
+    if shutil.which("mpirun") is None:
+        return "mpirun not found: `make mpi` installs Open MPI (Debian packages) and mpi4py"
+    try:
+        import mpi4py  # noqa: F401
+    except ImportError:
+        return "mpi4py not installed: `make mpi` (pip install -e '.[mpi]')"
+    return None
+
+
+MPI_ENV = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
+           "OMPI_MCA_rmaps_base_oversubscribe": "1"}
+TCP_LOOPBACK = ["--mca", "btl", "self,tcp", "--mca", "btl_tcp_if_include", "lo"]
+
+
+def mpirun(ranks, args, mca=()):
+    proc = subprocess.Popen(["mpirun", "-n", str(ranks), *mca, sys.executable, "-m",
+                             "orchestrator.cli", *map(str, args), "--mpi"], cwd=ROOT, env=MPI_ENV,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    return proc.returncode, out, err
+
+
+needs_mpi = pytest.mark.skipif(_mpi_missing() is not None, reason=str(_mpi_missing()))
+
+
+@needs_mpi
+@pytest.mark.parametrize("ranks, mca, make", [(2, (), estimating), (3, TCP_LOOPBACK, surfacing)],
+                         ids=["2-shm-estimating", "3-tcp-lo-surfacing"])
+def test_mpirun_writes_what_one_process_writes(tmp_path, fmus, ranks, mca, make):
+    fmu_dir = pathlib.Path(fmus["drifter"]).parent
+    path = write_mission(tmp_path / f"{make.__name__}.toml", make())
+    one = drifters("run", path, "--out", tmp_path / "one", "--fmu-dir", fmu_dir)
+    assert one.returncode == 0, one.stderr
+    code, out, err = mpirun(ranks, ["run", path, "--out", tmp_path / "mpi", "--fmu-dir",
+                                    fmu_dir], mca)
+    assert code == 0, err
+    assert out == one.stdout.replace(str(tmp_path / "one"), str(tmp_path / "mpi"))
+    assert (tmp_path / "one" / "trajectories.csv").read_bytes() == \
+        (tmp_path / "mpi" / "trajectories.csv").read_bytes()
+
+
+@needs_mpi
+def test_mpirun_a_faulting_block_is_one_error_line_and_the_same_records(tmp_path, fmus,
+                                                                         foreign_fmus):
+    path = tmp_path / "faulty.toml"
+    path.write_text((EXAMPLES / "fig2_rendezvous.toml").read_text()
+                    + f'\n[blocks.ocean]\nfmu = "{foreign_fmus["fault_error"]}"\n')
+    m = fleet(path, ["simulation.stop_time=5", "simulation.record_interval=0.5",
+                     "simulation.coupling=held"], [4.0 * i for i in range(N)], [-50.0] * N)
+    path = write_mission(tmp_path / "faulty8.toml", m)
+    fmu_dir = pathlib.Path(fmus["drifter"]).parent
+    one = drifters("run", path, "--out", tmp_path / "one", "--fmu-dir", fmu_dir)
+    assert one.returncode == 1 and "doStep returned fmi2Error at t=1 s" in one.stderr
+    code, _, err = mpirun(2, ["run", path, "--out", tmp_path / "mpi", "--fmu-dir", fmu_dir])
+    ours = [line for line in err.splitlines() if line.startswith("drifters:")]
+    assert code == 1 and ours == [one.stderr.strip().splitlines()[-1].replace(
+        str(tmp_path / "one"), str(tmp_path / "mpi"))], err
+    assert (tmp_path / "one" / "trajectories.csv").read_bytes() == \
+        (tmp_path / "mpi" / "trajectories.csv").read_bytes()
