@@ -123,10 +123,16 @@ def cmd_run(args) -> int:
                      f" and not given with --mpi, got {args.processes}")
     if transport is not None and not 1 <= transport.size <= len(mission.drifters):
         return _fail(f"--mpi: {transport.size} ranks for {len(mission.drifters)} drifters")
-    if transport is not None and transport.rank:
-        from .shards import serve
+    if transport is not None:
+        args.transport = transport  # main() ends the ranks if this one stops before they do
+        transport.committed = True
+        if transport.rank:
+            from .shards import serve
 
-        return transport.finish(serve(transport, system_mod.build(mission)))
+            return serve(transport, system_mod.build(mission))
+        import signal  # mpirun ends a job it is told to stop (Ctrl-C) with SIGTERM, then SIGKILL
+
+        signal.signal(signal.SIGTERM, _interrupt)
     gains = _gain_report(mission)
     if not gains["satisfied"]:
         print(f"drifters: warning: gains do not satisfy Theorem {gains['theorem']} "
@@ -139,8 +145,11 @@ def cmd_run(args) -> int:
         recorder.should_stop = requested
         results = cosim.simulate(mission, fmus, progress=update, recorder=recorder,
                                  processes=args.processes, transport=transport)
-    code = _finish(results, Path(args.out), path, {"gains": gains}, animate=args.animate)
-    return transport.finish(code) if transport is not None else code
+    return _finish(results, Path(args.out), path, {"gains": gains}, animate=args.animate)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt  # the run stops now and closes its files, as after a second Ctrl-C
 
 
 def cmd_reference(args) -> int:
@@ -290,6 +299,17 @@ def main(argv: list[str] | None = None) -> int:
     p = parser()
     args = p.parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)
+    code = EXIT_RUN_FAILED
+    try:
+        code = _dispatch(args)
+        return code
+    finally:
+        transport = getattr(args, "transport", None)
+        if transport is not None:  # MPI: after everything is written and said
+            transport.finish(code)
+
+
+def _dispatch(args) -> int:
     try:
         return args.func(args)
     except KeyboardInterrupt:  # outside a run (set-up, plots): nothing half-written to keep

@@ -188,6 +188,7 @@ class MPITransport(Transport):
         self._pending = []  # sends not known to be complete yet (completed at the next wait)
         self.started = False  # a message was sent or awaited: the ranks depend on each other
         self.clean = False  # the shards' protocol ended as agreed (set by orchestrator/shards)
+        self.committed = False  # every rank accepted the input: the others wait for this one
 
     def _wait(self, requests, peers) -> None:
         """Poll until all requests complete: spin briefly, then back off (MPI's own blocking
@@ -256,7 +257,7 @@ class MPITransport(Transport):
         """A run that broke off (a rank lost, a timeout, a second Ctrl-C) leaves ranks waiting
         in MPI: end them all with MPI_Abort, after this rank has written and said everything."""
         self.close()
-        if self.started and not self.clean:
+        if (self.started or self.committed) and not self.clean:
             sys.stdout.flush()
             sys.stderr.flush()
             self.comm.Abort(code or 1)
