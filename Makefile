@@ -34,6 +34,7 @@ test: fmus
 bench: fmus
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/sweep_speedup.py
+	$(BIN)/python benchmarks/floor_before_after.py
 	$(BIN)/python benchmarks/shard_speedup.py
 	$(BIN)/python benchmarks/shard_cost.py
 
