@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup fmus mpi run test bench readmes clean
+.PHONY: setup fmus mpi run test fuzz bench readmes clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -31,6 +31,11 @@ run: fmus
 test: fmus
 	$(BIN)/python -m pytest -q
 
+# thousands of generated hostile inputs (tests/test_fuzz.py; CI runs a small fixed set)
+DRIFTERS_FUZZ ?= 1000
+fuzz: fmus
+	DRIFTERS_FUZZ=$(DRIFTERS_FUZZ) $(BIN)/python -m pytest -q -x tests/test_fuzz.py
+
 bench: fmus
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/sweep_speedup.py
@@ -38,8 +43,9 @@ bench: fmus
 	$(BIN)/python benchmarks/shard_speedup.py
 	$(BIN)/python benchmarks/shard_cost.py
 
-readmes: setup  # fmus/<block>/README.md from the built FMUs (a test checks they are current)
+readmes: setup  # fmus/<block>/README.md, docs/mission_ranges.md (tests check they are current)
 	$(BIN)/python -m orchestrator.fmu_readme
+	$(BIN)/python -m orchestrator.mission
 
 clean:
 	rm -rf build results $(VENV)

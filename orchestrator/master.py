@@ -84,17 +84,18 @@ class FMUImage:
     def open(cls, role: str, block: Block) -> "FMUImage":
         from . import contract
 
-        md, problems = contract.examine(block.path, role, block.map, names=not block.built_here)
+        md, problems = contract.examine(block.path, role, block.map, names=not block.built_here,
+                                        parameters=block.parameters)
         if problems:
             raise InterfaceError("\n".join(problems))
         by_name = {v.name: v for v in md.modelVariables}
         variables = {block.map.get(name, name): v for name, v in by_name.items()}
-        for name in block.parameters:
-            if name not in by_name or by_name[name].causality != "parameter":
-                raise InterfaceError(f"{role} block {Path(block.path).name}: parameters.{name}: "
-                                     f"the FMU has no parameter {name!r}")
-        return cls(Path(block.path), role, md,
-                   fmi.extract(block.path), variables, block)
+        try:  # into drifters-fmu-<pid>-*: the next `drifters` removes it if this one is killed
+            unzipdir = fmi.extract(block.path)
+        except Exception as exc:  # noqa: BLE001 - zip errors of every kind
+            raise InterfaceError(f"{role} block {Path(block.path).name}: cannot extract "
+                                 f"({type(exc).__name__}: {exc})") from None
+        return cls(Path(block.path), role, md, unzipdir, variables, block)
 
     def new_slave(self, name: str):
         if self.first is not None:
@@ -155,10 +156,21 @@ class Master:
             self.images[role] = FMUImage.open(role, block)
         with fmi.folded_sys_path():
             for inst in self.system.instances:
-                self.instances[inst.name] = _Instance(inst.name, self.images[inst.role])
+                image = self.images[inst.role]
+                try:
+                    self.instances[inst.name] = _Instance(inst.name, image)
+                except Exception as exc:  # noqa: BLE001 - dlopen or fmpy's loading
+                    raise InterfaceError(f"{inst.role} block {image.path.name}: cannot load its "
+                                         f"binary ({type(exc).__name__}: {exc})") from None
             for inst in self.system.instances:
                 live = self.instances[inst.name]
-                live.instantiate()
+                try:
+                    live.instantiate()
+                except Exception as exc:  # noqa: BLE001 - NULL from fmi2Instantiate, say
+                    live.failed = True  # never called again (nor freed)
+                    raise InterfaceError(f"{inst.role} block {live.image.path.name}: "
+                                         f"{inst.name} cannot be instantiated "
+                                         f"({type(exc).__name__}: {exc})") from None
                 self._initialise(live, self._parameters(inst, live.image), start_time, stop_time)
         self._resolve()
 
