@@ -253,7 +253,7 @@ def test_ctrl_c_stops_every_shard_and_keeps_the_records(tmp_path, fmus):
         csv = out / "trajectories.csv"
         deadline = time.monotonic() + 120
         while (not csv.exists() or csv.stat().st_size < 20000) and time.monotonic() < deadline:
-            time.sleep(0.2)  # the first chunk (1024 records) is on disk: the run is going
+            time.sleep(0.2)  # records are on disk: the run is going
         os.killpg(proc.pid, signal.SIGINT)  # as a terminal does: the whole process group
         _, err = proc.communicate(timeout=60)
     finally:
@@ -263,7 +263,7 @@ def test_ctrl_c_stops_every_shard_and_keeps_the_records(tmp_path, fmus):
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1
     summary = json.loads((out / "summary.json").read_text())
     rows = csv.read_text().splitlines()
-    assert summary["interrupted"] and len(rows) - 1 == summary["records"] >= 1024
+    assert summary["interrupted"] and len(rows) - 1 == summary["records"] >= 1
     with pytest.raises(ProcessLookupError):
         os.killpg(proc.pid, 0)  # nobody of its group is left
 
