@@ -390,9 +390,33 @@ def cmd_run(args) -> int:
     from .observers.interrupt import deferred_sigint
     from .observers.progress import progress_bar
 
+    transport = None
+    if args.mpi:  # every rank checks its input alike; only rank 0 speaks and writes
+        try:
+            from .transport import MPITransport
+
+            transport = MPITransport()
+        except ImportError as exc:
+            return _fail(f"--mpi: needs mpi4py and an MPI library (pip install "
+                         f"'drifters-cosim[mpi]'; docs/performance.md): {exc}")
+        if transport.rank:
+            sys.stderr = open(os.devnull, "w")
     mission = _load(args)
     _out(args, mission.name)
     work = limits.check(mission, args.allow_long)
+    if not 1 <= args.processes <= len(mission.drifters) or (args.mpi and args.processes > 1):
+        return _fail(f"--processes: must be 1 to {len(mission.drifters)} (the mission's drifters)"
+                     f" and not given with --mpi, got {args.processes}")
+    if transport is not None and not 1 <= transport.size <= len(mission.drifters):
+        return _fail(f"--mpi: {transport.size} ranks for {len(mission.drifters)} drifters")
+    if transport is not None:
+        _TRANSPORTS.append(transport)  # main() ends the ranks if this one stops before they do
+        transport.committed = True
+        if transport.rank:
+            from . import system as system_mod
+            from .shards import serve
+
+            return serve(transport, system_mod.build(mission))
     gains = _gain_report(mission)
     fmus = _fmus(args)
     _check_blocks(mission, fmus)
@@ -410,7 +434,8 @@ def cmd_run(args) -> int:
                     progress_bar(mission.simulation.n_steps, mission.name) as update:
                 recorder.should_stop = requested
                 results = cosim.simulate(mission, fmus, progress=update, recorder=recorder,
-                                         fmi_logger=fmi_logger)
+                                         fmi_logger=fmi_logger, processes=args.processes,
+                                         transport=transport)
         except BaseException:
             if plotter:
                 plotter.abandon()
@@ -627,6 +652,10 @@ def parser() -> argparse.ArgumentParser:
     sp.add_argument("--fmi-logging", nargs="?", const="-", metavar="FILE",
                     help="turn the FMUs' logging on; their messages go to FILE (default or '-': "
                          "stderr)")
+    sp.add_argument("--processes", type=int, default=1, metavar="N",
+                    help="cut the line of drifters into N shards, one process each (same results)")
+    sp.add_argument("--mpi", action="store_true",
+                    help="one shard per MPI rank: mpirun -n K drifters run MISSION --mpi ...")
     sp.set_defaults(func=cmd_run)
 
     sp = sub.add_parser("reference", help="integrate the mission monolithically (no FMI)")
@@ -676,8 +705,21 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+_TRANSPORTS = []  #: the MPI transport of this rank, once every rank accepted the input
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command; every way it can end is an exit code and at most one error line."""
+    code = EXIT_RUN_FAILED
+    try:
+        code = _main(argv)
+        return code
+    finally:
+        while _TRANSPORTS:  # MPI: after everything is written and said (MPI_Abort if broken)
+            _TRANSPORTS.pop().finish(code)
+
+
+def _main(argv: list[str] | None) -> int:
     from .observers.interrupt import handle_signals
 
     argv = list(sys.argv[1:] if argv is None else argv)

@@ -41,9 +41,13 @@ class InterfaceError(MasterError):
 
 
 class Fault(MasterError):
-    def __init__(self, message: str, instance: str | None = None, t: float | None = None):
+    def __init__(self, message: str, instance: str | None = None, t: float | None = None,
+                 where: tuple | None = None):
         super().__init__(message)
         self.instance, self.t = instance, t
+        # where in the step: ("call", schedule index or None in the prologue), ("output",
+        # (instance, variable)) or ("clock", None); shards order simultaneous faults by it
+        self.where = where
 
 
 class CompiledPhase(NamedTuple):
@@ -157,6 +161,7 @@ class Master:
             from .fmi_logging import callbacks
 
             self._callbacks = callbacks(fmi_logger)  # alive as long as the master
+        self.on_exchange = None  # a shard's hook before system.exchange_at (shards.py)
 
     # -- set-up ----------------------------------------------------------------------------------
     def setup(self, start_time: float, stop_time: float) -> None:
@@ -234,8 +239,7 @@ class Master:
         def slot(instance: str, var: str) -> int:
             return slots.setdefault((instance, var), len(slots))
 
-        def present(instance: str, var: str) -> bool:
-            return var in self.instances[instance].image.variables
+        present = self.has
 
         connections = [c for c in self.system.connections if present(*c.src) and present(*c.dst)]
         # an output nobody reads (its input is missing, e.g. a vehicle without the flow gradient,
@@ -321,6 +325,16 @@ class Master:
         read = fmi.time_reader(live.slave)
         return None if read is None else (live, read)
 
+    def has(self, instance: str, var: str) -> bool:
+        """Whether the instance's FMU has the variable (another shard's instance: its role's)."""
+        live = self.instances.get(instance)
+        image = live.image if live is not None else self.images[self.system.external[instance]]
+        return var in image.variables
+
+    def slot_of(self, instance: str, var: str) -> int | None:
+        """The buffer index holding a variable's value (None if it has none); set up only."""
+        return self._slots.get((instance, var))
+
     @staticmethod
     def _value_reference(live, variables, name) -> int:
         if name not in variables:
@@ -331,6 +345,8 @@ class Master:
         """The schedule up to the record point (``sample``) and after it (``advance``)."""
         cut = self.system.record_after + 1
         self._before, self._after = self._schedule[:cut], self._schedule[cut:]
+        ex = self.system.exchange_at if self.on_exchange is not None else 0
+        self._ahead, self._before = self._before[:ex], self._before[ex:]
 
     def manipulate(self, instance: str, call: str, manipulator) -> int:
         """Route every ``call`` ("fmi2SetReal", "fmi2GetReal" or "doStep") of ``instance`` through
@@ -388,10 +404,14 @@ class Master:
         live, what = who[index]
         if stepping:
             self.steps_done += index
+        where = ("call", next((k for k, p in enumerate(self._schedule) if p.calls is calls), None))
         if exc is not None:
             live.failed = True
-            raise Fault(f"{live.name}: {what} failed at t={t:g} s: {exc}", live.name, t) from None
-        raise self._fault(live, what, status, t)
+            raise Fault(f"{live.name}: {what} failed at t={t:g} s: {exc}", live.name, t,
+                        where) from None
+        fault = self._fault(live, what, status, t)
+        fault.where = where
+        raise fault
 
     def _check_finite(self, t: float) -> None:
         live = self.buffer[: self._live_slots]
@@ -400,7 +420,8 @@ class Master:
             produced = self._output_order[bad[self._output_order]]  # in call order, not copies
             at = produced[0] if produced.size else np.nonzero(bad)[0][0]
             (inst, var), = [k for k, i in self._slots.items() if i == at]
-            raise Fault(f"{inst}: output {var} = {self.buffer[at]} at t={t:g} s", inst, t)
+            raise Fault(f"{inst}: output {var} = {self.buffer[at]} at t={t:g} s", inst, t,
+                        ("output", (inst, var)))
 
     def _check_clocks(self, t: float) -> None:
         """Every slave that reports its time must have reached the master's."""
@@ -408,7 +429,7 @@ class Master:
             status, reported = read()
             if status == 0 and abs(reported - t) > 1e-9 * max(1.0, abs(t)):
                 raise Fault(f"{live.name}: reports time {reported:g} s after stepping to t={t:g} s "
-                            f"(time does not advance)", live.name, t)
+                            f"(time does not advance)", live.name, t, ("clock", None))
 
     def begin(self, step: float) -> None:
         """Before the first step: the step size, and the outputs read before their first get."""
@@ -420,6 +441,9 @@ class Master:
         """Every signal at communication point t (the schedule up to the record point)."""
         self.t = t
         self._t.value = t
+        if self.on_exchange is not None:  # a shard: the neighbour shards' values, first read next
+            self._run_phases(self._ahead, t)
+            self.on_exchange(t)
         self._run_phases(self._before, t)
         self._check_finite(t)  # every step: the first bad output in call order is where a fault started
         if check_clocks:
@@ -434,12 +458,19 @@ class Master:
         """From t to t + h: the rest of the schedule (set u, doStep, ...)."""
         self._run_phases(self._after, t)
 
-    def run(self, step: float, n_steps: int, record_every: int, on_record, on_progress=None):
+    def run(self, step: float, n_steps: int, record_every: int, on_record, on_progress=None,
+            on_exchange=None):
         """Step n_steps times; call on_record(t, values-by-signal) every record_every steps.
 
         A truthy return from on_record ends the run there (returns that time; None otherwise).
         Raises Fault on a failed call or a non-finite value; everything recorded before stays.
+        ``on_exchange(t)``, for a shard's sub-system (orchestrator/shards.py), runs every step
+        just before phase ``system.exchange_at`` (it puts the neighbour shards' values into
+        ``buffer``).
         """
+        if on_exchange is not None:
+            self.on_exchange = on_exchange
+            self._split()
         self.begin(step)
         return lockstep(self, step, n_steps, record_every, on_record, on_progress)
 
