@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from . import physics
+from .site import Site, SiteError, parse_metadata, parse_site
 
 
 class MissionError(ValueError):
@@ -115,6 +116,8 @@ class Mission:
     drifters: tuple[Start, ...] = ()
     name: str = "mission"
     blocks: tuple[tuple[str, BlockSpec], ...] = ()  #: (role, spec) for swapped-in FMUs
+    site: Site | None = None  #: ``[site]``: where x = 0 is and when t = 0 is (orchestrator/site.py)
+    metadata: tuple[tuple[str, str], ...] = ()  #: ``[metadata]``: ACDD attributes of the NetCDF file
 
     @property
     def order(self) -> list[int]:
@@ -128,7 +131,8 @@ class Mission:
 _SECTIONS = {"wave": Wave, "drifter": DrifterModel, "controller": Controller,
              "simulation": Simulation, "mission": Plan}
 _FIELDS = {"mission": "plan"}  # section name -> Mission field, where they differ
-_TOP_LEVEL = set(_SECTIONS) | {"drifters", "name", "blocks"}
+_TOP_LEVEL = set(_SECTIONS) | {"drifters", "name", "blocks", "site", "metadata"}
+_FREE_SECTIONS = ("site", "metadata")  #: parsed by orchestrator/site.py, overridable too
 
 
 def _number(section: str, key: str, value) -> float:
@@ -321,9 +325,9 @@ def apply_override(table: dict, key: str, value, what: str | None = None) -> Non
     if len(parts) != 2 or not all(parts):
         raise MissionError(f"{what}: expected section.key or drifters[i].key")
     section, name = parts
-    if section not in _SECTIONS:
-        raise MissionError(f"{what}: unknown section {section!r} "
-                           f"(known: {', '.join(sorted(_SECTIONS))}, drifters[i])")
+    if section not in _SECTIONS and section not in _FREE_SECTIONS:
+        raise MissionError(f"{what}: unknown section {section!r} (known: "
+                           f"{', '.join(sorted([*_SECTIONS, *_FREE_SECTIONS]))}, drifters[i])")
     sub = table.setdefault(section, {})
     if not isinstance(sub, dict):
         raise MissionError(f"{what}: {section} is not a table")
@@ -336,9 +340,15 @@ def from_table(table: dict, name: str = "mission", base: Path | None = None) -> 
         if key not in _TOP_LEVEL:
             raise MissionError(f"{key}: unknown section (known: {', '.join(sorted(_TOP_LEVEL))})")
     parts = {_FIELDS.get(key, key): _section(key, table[key]) for key in _SECTIONS if key in table}
+    try:
+        site = parse_site(table["site"]) if "site" in table else None
+        metadata = parse_metadata(table.get("metadata", {}))
+    except SiteError as exc:
+        raise MissionError(str(exc)) from None
     mission = Mission(**parts, drifters=_drifters(table.get("drifters", [])),
                       name=str(table.get("name", name)),
-                      blocks=_blocks(table.get("blocks", {}), base or Path.cwd()))
+                      blocks=_blocks(table.get("blocks", {}), base or Path.cwd()),
+                      site=site, metadata=metadata)
     _validate(mission)
     return mission
 
@@ -351,6 +361,10 @@ def to_table(mission: Mission) -> dict:
         table[section] = {f: getattr(obj, f) for f in obj.__dataclass_fields__
                           if getattr(obj, f) is not None}  # None: "not set" (TOML has no null)
     table["drifters"] = [{"x": d.x, "z": d.z, "v": d.v} for d in mission.drifters]
+    if mission.site is not None:
+        table["site"] = {f: getattr(mission.site, f) for f in mission.site.__dataclass_fields__}
+    if mission.metadata:
+        table["metadata"] = dict(mission.metadata)
     if mission.blocks:
         table["blocks"] = {role: {"fmu": str(spec.fmu), "map": dict(spec.map),
                                   "parameters": dict(spec.parameters)}
@@ -375,6 +389,10 @@ def to_toml(mission: Mission) -> str:
     for section in _SECTIONS:
         lines += ["", f"[{section}]"] + [f"{k} = {_toml_value(v)}"
                                         for k, v in table[section].items()]
+    for section in _FREE_SECTIONS:
+        if section in table:
+            lines += ["", f"[{section}]"] + [f"{k} = {_toml_value(v)}"
+                                            for k, v in table[section].items()]
     for row in table["drifters"]:
         lines += ["", "[[drifters]]"] + [f"{k} = {_toml_value(v)}" for k, v in row.items()]
     for role, spec in table.get("blocks", {}).items():

@@ -48,7 +48,7 @@ def read_back(kind, path) -> dict:
     import xarray as xr
 
     with xr.open_dataset(path / "trajectories.nc", decode_times=False) as ds:
-        table = {"t": ds["time"].values}
+        table = {"t": ds["time"].values[0]}  # time(trajectory, obs): shared
         for i in range(ds.sizes["trajectory"]):
             for s in SIGNALS:
                 table[f"{s}{i}"] = ds[s].values[i]
