@@ -167,3 +167,8 @@ def simulate(mission: Mission, progress=None, recorder: Recorder | None = None) 
         recorder.close(error, interrupted)
     return recorder.results(wall_s=time.perf_counter() - started, error=error,
                             interrupted=interrupted)
+
+
+from .api import make_callable  # noqa: E402 - orchestrator.reference(...) is api.reference
+
+make_callable(__name__)

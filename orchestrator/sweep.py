@@ -481,3 +481,8 @@ def plot(sweep: Sweep, rows: list[dict], path: Path, metric: str = MAIN_METRIC) 
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+from .api import make_callable  # noqa: E402 - orchestrator.sweep(...) is api.sweep
+
+make_callable(__name__)

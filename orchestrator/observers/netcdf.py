@@ -74,7 +74,8 @@ def _iso(when: dt.datetime) -> str:
 
 def _duration(seconds: float) -> str:
     """ISO 8601 duration, e.g. PT1500S (what ACDD asks for time_coverage_*)."""
-    return f"PT{seconds:.6g}S" if seconds == seconds else "PT0S"
+    text = f"{seconds:.6f}".rstrip("0").rstrip(".") if seconds == seconds else "0"
+    return f"PT{text}S"
 
 
 def summary_text(mission: Mission, source: str) -> str:
@@ -100,7 +101,7 @@ class NetCDFSink:
     """
 
     def __init__(self, path: Path, mission: Mission, source: str, command: str = "",
-                 chunk_rows: int = 1024, attributes: dict | None = None):
+                 chunk_rows: int = 1024, attributes: dict | None = None, diskless: bool = False):
         netCDF4 = _netcdf4()
         self.path = Path(path)
         self.mission, self.site = mission, mission.site
@@ -108,7 +109,8 @@ class NetCDFSink:
         self.rows = 0
         self._extent = {}  # name -> [min, max] over the records written
         self._t = [None, None]  # first and last record time
-        ds = self._ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
+        ds = self._ds = netCDF4.Dataset(self.path, "w", format="NETCDF4", diskless=diskless,
+                                        persist=False)
         now = _iso(dt.datetime.now(dt.timezone.utc).replace(microsecond=0))
         start = self.site.start if self.site else EPOCH
         self.start_time = dt.datetime.fromisoformat(start)
@@ -237,6 +239,11 @@ class NetCDFSink:
         return out
 
     def close(self, status: dict | None = None) -> None:
+        self.finish(status)
+        self._ds.close()
+
+    def finish(self, status: dict | None = None) -> None:
+        """How the run ended and what it covered, as attributes (the file stays open)."""
         status = status or {}
         if status.get("error"):
             self._ds.setncattr("comment", f"run stopped early after {self.rows} records: "
@@ -245,7 +252,27 @@ class NetCDFSink:
             self._ds.setncattr("comment", f"run completed: {self.rows} records")
         self._ds.setncatts(self._coverage())
         self._ds.setncattr("completed", "false" if status.get("error") else "true")
-        self._ds.close()
+
+
+def to_dataset(results, attributes: dict | None = None):
+    """A Results (every record it kept) as an xarray Dataset with trajectories.nc's layout,
+    variables and attributes: written through the same sink, into memory."""
+    import xarray as xr
+
+    from .writers import records_table
+
+    sink = NetCDFSink(Path(f"{results.mission.name}.nc"), results.mission, results.source,
+                      command="orchestrator API", attributes=attributes, diskless=True)
+    try:
+        table = records_table(results)
+        if len(table):
+            sink.write(table)
+        sink.finish({"error": results.error})
+        with xr.open_dataset(xr.backends.NetCDF4DataStore(sink._ds)) as ds:
+            return ds.load()
+    finally:
+        if sink._ds.isopen():
+            sink._ds.close()
 
 
 def opendrift_dataset(source):

@@ -38,15 +38,22 @@ class CSVSink:
         self._file.close()
 
 
-def write_csv(results: Results, path: Path) -> Path:
-    """The kept records of a Results, in the streamed file's layout (t, then x, z, v, u, w, e of
-    drifter 0, 1, ... in mission order)."""
+def records_table(results: Results) -> np.ndarray:
+    """The kept records of a Results as the recorder's chunks hold them (t, then x, z, v, u, w, e,
+    phase of drifter 0, 1, ... in mission order)."""
     n = len(results.mission.drifters)
     table = np.empty((len(results.times), 1 + len(SIGNALS) * n))
     table[:, 0] = results.times
     for i in range(n):
         for j, s in enumerate(SIGNALS):
             table[:, 1 + i * len(SIGNALS) + j] = results[s][:, i]
+    return table
+
+
+def write_csv(results: Results, path: Path) -> Path:
+    """The kept records of a Results, in the streamed file's layout."""
+    n = len(results.mission.drifters)
+    table = records_table(results)
     np.savetxt(path, table, delimiter=",", header=",".join(csv_header(n)), comments="",
                fmt=CSV_FORMAT)
     return path
