@@ -214,7 +214,7 @@ def sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
 
 class _CallableModule(type(contextlib)):
     """A module that is also its API function: ``orchestrator.sweep(...)`` runs a sweep while
-    ``orchestrator.sweep.load`` stays the module's (importing a submodule sets the package's
+    ``orchestrator.sweep.load`` stays the module's (the same for ``run`` and ``reference``) (importing a submodule sets the package's
     attribute to the module, so a plain function of that name would be shadowed)."""
 
     def __call__(self, *args, **kwargs):
@@ -222,10 +222,10 @@ class _CallableModule(type(contextlib)):
 
 
 def make_callable(module_name: str) -> None:
-    """Make ``orchestrator.<name>`` (reference, sweep) callable as this module's ``<name>``."""
+    """Make ``orchestrator.<name>`` (run, reference, sweep) callable as this module's ``<name>``."""
     import sys
 
     sys.modules[module_name].__class__ = _CallableModule
 
 
-_FUNCTIONS = {"reference": reference, "sweep": sweep}
+_FUNCTIONS = {"run": run, "reference": reference, "sweep": sweep}
