@@ -17,6 +17,7 @@ and OpenDrift store in theirs.
 from __future__ import annotations
 
 import datetime as dt
+import errno
 import uuid
 from pathlib import Path
 
@@ -102,18 +103,28 @@ class NetCDFSink:
 
     def __init__(self, path: Path, mission: Mission, source: str, command: str = "",
                  chunk_rows: int = 1024, attributes: dict | None = None, diskless: bool = False):
-        netCDF4 = _netcdf4()
+        _netcdf4()  # one line now if the package is missing
         self.path = Path(path)
         self.mission, self.site = mission, mission.site
-        n = len(mission.drifters)
         self.rows = 0
         self._extent = {}  # name -> [min, max] over the records written
         self._t = [None, None]  # first and last record time
+        self._ds = None
+        self._args = (source, command, chunk_rows, attributes, diskless)
+        start = self.site.start if self.site else EPOCH
+        self.start_time = dt.datetime.fromisoformat(start)
+
+    def _open(self) -> None:
+        """Create the file: at the first records (a run refused at set-up leaves an earlier
+        run's file alone)."""
+        netCDF4 = _netcdf4()
+        mission = self.mission
+        source, command, chunk_rows, attributes, diskless = self._args
+        n = len(mission.drifters)
         ds = self._ds = netCDF4.Dataset(self.path, "w", format="NETCDF4", diskless=diskless,
                                         persist=False)
         now = _iso(dt.datetime.now(dt.timezone.utc).replace(microsecond=0))
         start = self.site.start if self.site else EPOCH
-        self.start_time = dt.datetime.fromisoformat(start)
         sim = mission.simulation
         ds.setncatts({
             "Conventions": "CF-1.11, ACDD-1.3",
@@ -197,6 +208,19 @@ class NetCDFSink:
             self._extent[name] = [lo, hi] if old is None else [min(old[0], lo), max(old[1], hi)]
 
     def write(self, block: np.ndarray) -> None:
+        from .writers import DiskFull, room_for
+
+        if self._ds is None:
+            self._open()
+        # a chunk the disk cannot take is not begun: the file stays readable up to the last one
+        room_for(self.path, 2 * block.nbytes + (64 << 10), self.path)
+        try:
+            self._write(block)
+            self._ds.sync()
+        except RuntimeError as exc:  # HDF5's error, e.g. the disk filled up under us
+            raise DiskFull(errno.EIO, f"cannot write ({exc})", str(self.path)) from None
+
+    def _write(self, block: np.ndarray) -> None:
         a, b = self.rows, self.rows + len(block)
         self._time[:, a:b] = np.broadcast_to(block[:, 0], (self._time.shape[0], len(block)))
         columns = {}
@@ -216,7 +240,6 @@ class NetCDFSink:
         if len(block):
             self._t = [block[0, 0] if self._t[0] is None else self._t[0], block[-1, 0]]
         self.rows = b
-        self._ds.sync()
 
     def _coverage(self) -> dict:
         """ACDD geospatial and time coverage of what was written."""
@@ -238,7 +261,19 @@ class NetCDFSink:
                        time_coverage_duration=_duration(float(self._t[1] - self._t[0])))
         return out
 
+    def discard(self) -> None:
+        """The run never started: remove the file only if this sink made it."""
+        if self._ds is not None:
+            self._ds.close()
+            self._ds = None
+            self.path.unlink(missing_ok=True)
+
     def close(self, status: dict | None = None) -> None:
+        status = status or {}
+        if self._ds is None:
+            if status.get("error") == "not started":
+                return
+            self._open()
         self.finish(status)
         self._ds.close()
 
@@ -265,13 +300,14 @@ def to_dataset(results, attributes: dict | None = None):
                       command="orchestrator API", attributes=attributes, diskless=True)
     try:
         table = records_table(results)
+        sink._open()
         if len(table):
             sink.write(table)
         sink.finish({"error": results.error})
         with xr.open_dataset(xr.backends.NetCDF4DataStore(sink._ds)) as ds:
             return ds.load()
     finally:
-        if sink._ds.isopen():
+        if sink._ds is not None and sink._ds.isopen():
             sink._ds.close()
 
 
