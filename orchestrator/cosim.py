@@ -70,12 +70,18 @@ class CosimStepper:
 
 
 def simulate(mission: Mission, fmus: dict[str, Path] | None = None, progress=None,
-             recorder: Recorder | None = None) -> Results:
+             recorder: Recorder | None = None, processes: int = 1, transport=None) -> Results:
     """Co-simulate the mission on the FMUs; the run ends at stop_time, when every drifter has
     surfaced, or when an estimator fails (the error says which drifter and why).
 
     Records go to ``recorder`` (default: all kept in memory); it is closed however the run
     ends, so its files hold every record made, also after a fault or a KeyboardInterrupt.
     """
+    if processes > 1 or transport is not None:  # the line cut into shards: the same results
+        from .shards import simulate as sharded
+
+        return sharded(mission, blocks_for(mission, fmus),
+                       recorder or Recorder(mission, "co-simulation"), progress, processes,
+                       transport)
     return drive(mission, CosimStepper(mission, blocks_for(mission, fmus)),
                  recorder or Recorder(mission, "co-simulation"), progress)
