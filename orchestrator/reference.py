@@ -163,3 +163,8 @@ def simulate(mission: Mission, progress=None, recorder: Recorder | None = None) 
     co-simulation's (one run driver, orchestrator/run.py)."""
     return drive(mission, ReferenceStepper(mission), recorder or Recorder(mission, source(mission)),
                  progress)
+
+
+from .api import make_callable  # noqa: E402 - orchestrator.reference(...) is api.reference
+
+make_callable(__name__)
