@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup fmus run test bench readmes clean
+.PHONY: setup fmus run test bench hosts readmes clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +27,11 @@ bench: fmus
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/sweep_speedup.py
 	$(BIN)/python benchmarks/floor_before_after.py
+
+hosts: fmus  # exit sweeps in every host, ours vs pythonfmu's binary (docs/hosts.md; ~30 min)
+	$(BIN)/python tests/host_exits.py --runs 24 c fmpy fmpy-ssp ecospy nonumpy
+	$(BIN)/python tests/host_exits.py --runs 24 --wheel-binary c fmpy fmpy-ssp ecospy nonumpy
+	$(BIN)/python tests/host_exits.py --runs 12 master
 
 readmes: setup  # fmus/<block>/README.md from the built FMUs (a test checks they are current)
 	$(BIN)/python -m orchestrator.fmu_readme

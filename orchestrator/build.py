@@ -21,7 +21,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from . import validated
+from . import export_library, validated
 
 ROOT = Path(__file__).resolve().parents[1]
 FMU_SOURCES = ROOT / "fmus"
@@ -93,6 +93,7 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     built = []
+    lib = export_library.library()  # pythonfmu's binary with our exit fix (cached), or None
     for block in blocks:
         script = FMU_SOURCES / block / ALL_BLOCKS[block]
         with tempfile.TemporaryDirectory(prefix=f"drifters_{block}_") as tmp:
@@ -103,6 +104,8 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]
                                           module=script.stem, cls=slave_class_name(script)))
             built.append(FmuBuilder.build_FMU(staged, dest=fmu_path(block, directory),
                                               project_files=[core]))
+        if lib is not None:
+            export_library.install(built[-1], lib)
         from fmpy.validation import validate_fmu
 
         validated.record_path(built[-1]).unlink(missing_ok=True)
@@ -115,7 +118,8 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]
 
 def _stale(block: str, directory: Path) -> bool:
     path = fmu_path(block, directory)
-    sources = _sources(block) + [Path(__file__)]
+    sources = _sources(block) + [Path(__file__), Path(export_library.__file__),
+                                 export_library.PATCH]
     return not path.exists() or path.stat().st_mtime < max(f.stat().st_mtime for f in sources)
 
 

@@ -15,6 +15,8 @@
  * NSTEPS times doStep(t, STEP); after each step sets X, Z again and prints
  *   "t fx fz" with %.17g, one line per communication point, starting with t = 0.
  * Exit status: 0 success, 2 usage, 3 dlopen/dlsym failure, 4 an FMI call failed.
+ * C_HOST_SKIP_FINALIZE=1 in the environment: exit without the finalizePythonInterpreter
+ * work-around below, as a host that knows nothing of pythonfmu does.
  */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -140,8 +142,9 @@ int main(int argc, char **argv) {
        handlers release: the second one touches freed memory (docs/foreign_fmus.md). Releasing it
        here, once, through the library's own exported finalizePythonInterpreter, leaves both
        handlers nothing to do. Absent in FMUs not made by pythonfmu. */
+    const char *skip = getenv("C_HOST_SKIP_FINALIZE");
     void (*finalize)(void) = (void (*)(void))dlsym(fmu, "finalizePythonInterpreter");
-    if (finalize)
+    if (finalize && !(skip && strcmp(skip, "1") == 0))
         finalize();
     return 0;
 }
