@@ -63,11 +63,11 @@ def c_host(tmp_path_factory) -> Path:
 def test_c_host_without_the_work_around_exits_cleanly_at_every_path_length(c_host, fmus):
     """Where pythonfmu's binary aborts depends on the FMU's contents too: windows of 5-8
     consecutive extraction path lengths (50-54 for one build, 26-33 for the next, out of 26-85);
-    every third length from 16 to 63 meets any such window."""
+    every third length from 18 to 63 meets any such window."""
     work = Path(tempfile.mkdtemp(prefix="hx", dir="/tmp"))  # short: the lengths are total
     try:
         results = {n: host_exits.run_c_host(c_host, fmus["wave_field"], work, n)
-                   for n in range(16, 64, 3)}
+                   for n in range(18, 64, 3)}
     finally:
         shutil.rmtree(work, ignore_errors=True)
     bad = {n: (host_exits.outcome(r), r.stderr[-200:]) for n, r in results.items()
