@@ -17,7 +17,9 @@ import contextlib
 import ctypes
 import functools
 import logging
+import os
 import sys
+from pathlib import Path
 from importlib import metadata
 
 log = logging.getLogger(__name__)
@@ -61,11 +63,23 @@ def this_platform_only(member: str) -> bool:
 
 
 def extract(path) -> str:
-    """Unzip an FMU (this platform's binaries only) into a new temporary folder; returns it."""
+    """Unzip an FMU (this platform's binaries only) into a new temporary folder; returns it.
+
+    The folder is ``drifters-fmu-<pid>-<name>-*`` (``orchestrator.scratch``): a run killed before
+    it could remove it leaves it to the next `drifters`, which removes it."""
+    import shutil
+
     from fmpy import extract as fmpy_extract
 
+    from .scratch import new_dir
+
     check_versions()
-    return fmpy_extract(str(path), include=this_platform_only)
+    unzipdir = new_dir(Path(path).stem)
+    try:
+        return fmpy_extract(str(path), unzipdir=unzipdir, include=this_platform_only)
+    except BaseException:
+        shutil.rmtree(unzipdir, ignore_errors=True)
+        raise
 
 
 @functools.lru_cache(maxsize=None)
@@ -141,11 +155,14 @@ def folded_sys_path(keep_added: bool = True):
     """pythonfmu prepends an FMU's resources folder to ``sys.path`` at every instantiation: keep
     one of each added entry (``keep_added``; the instances may import from there later) or none."""
     before = list(sys.path)
+    cwd = os.getcwd()  # fmpy changes into a binary's folder to load it and stays there on failure
     try:
         yield
     finally:
         added = [p for p in dict.fromkeys(sys.path) if p not in before] if keep_added else []
         sys.path[:] = added + before
+        if os.getcwd() != cwd:
+            os.chdir(cwd)
 
 
 def time_reader(slave):

@@ -95,3 +95,8 @@ def _estimation_failure(t: float, failures: dict[int, str]) -> str:
     lines = [f"drifter {i}: {reason or 'no reason given'}" for i, reason in sorted(failures.items())]
     return (f"estimation failed at t={t:g} s, mission stopped before the rendezvous: "
             + "; ".join(lines))
+
+
+from .api import make_callable  # noqa: E402 - orchestrator.run(...) is api.run
+
+make_callable(__name__)
