@@ -135,7 +135,8 @@ def test_drifter_override_into_a_non_table_is_one_line(capsys, tmp_path):
 
 
 def test_usage_errors_are_one_line(capsys, tmp_path):
-    for args in (["run", FIG2], ["run", FIG2, "--out", tmp_path, "--bogus"], ["nonsense"], [],
+    # (a missing --out is no error: it defaults to results/<mission name>)
+    for args in (["run"], ["run", FIG2, "--out", tmp_path, "--bogus"], ["nonsense"], [],
                  ["sweep", "x.toml", "--out", tmp_path, "--workers", "many"]):
         code, lines = in_process(capsys, *args)
         assert code == 2, args
@@ -151,7 +152,7 @@ def test_gains_json_is_strict_json(capsys):
 
     assert code == 0
     report = json.loads(out, parse_constant=reject)
-    assert set(report) == {"A_max", "C_min", "satisfied"}
+    assert {"A_max", "C_min", "satisfied"} <= set(report)  # + what the mission means at sea
 
 
 def test_summary_json_holds_null_never_inf_or_nan(tmp_path):
