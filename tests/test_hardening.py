@@ -418,7 +418,7 @@ def test_kill_9_leaves_whole_rows_and_a_summary_that_says_how_far(tmp_path, fmus
     assert summary["completed"] is False and summary["running"] is True
     # the summary is written after each flush: it lags the file by at most one flush
     assert 0 < summary["records"] <= len(table)
-    assert summary["t_end_s"] <= table["t"].iloc[-1]
+    assert summary["t_end_s"] <= table["t"].iloc[-1] + 1e-9  # the CSV prints t rounded
     # a killed run's FMU folders are removed by the next drifters
     stale = list(pathlib.Path(os.environ.get("TMPDIR", "/tmp")).glob(f"drifters-fmu-{proc.pid}-*"))
     assert stale, "the run extracted its FMUs into named folders"
