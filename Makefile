@@ -28,8 +28,9 @@ mpi: setup
 run: fmus
 	$(BIN)/drifters run examples/fig2.toml --out results/fig2
 
+# on every core (pytest-xdist); worksteal keeps the few minute-long whole missions off the tail
 test: fmus
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist worksteal
 
 # thousands of generated hostile inputs (tests/test_fuzz.py; CI runs a small fixed set)
 DRIFTERS_FUZZ ?= 1000
