@@ -28,7 +28,8 @@ FMU_SOURCES = ROOT / "fmus"
 MODEL = FMU_SOURCES / "model"  # the pure model package, bundled into every FMU
 SLAVE_BASE = FMU_SOURCES / "slave_base.py"
 BLOCKS = {"wave_field": "drifters_wave_field.py", "drifter": "drifters_drifter.py",
-          "controller": "drifters_controller.py"}  # the three roles' default blocks
+          "controller": "drifters_controller.py",  # the three roles' default blocks
+          "link": "drifters_link.py"}  # and the acoustic link's (used by missions with [link])
 EXTRA_BLOCKS = {"two_layer_wave": "drifters_two_layer_wave.py",  # other blocks meeting the contract
                 "wave_superposition": "drifters_wave_superposition.py",
                 "quadratic_drifter": "drifters_quadratic_drifter.py"}

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from fmus.model import signals
 from fmus.model.settings import PARAMETERS
-from .system import CONTROLLER, OCEAN, VEHICLE
+from .system import CONTROLLER, LINK, OCEAN, VEHICLE
 
 
 @dataclass(frozen=True)
@@ -73,11 +73,38 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
         *(v for side in signals.SIDES for v in _signals(
             _SIDE, "input", rename=lambda n, side=side: signals.neighbour_input(n, side),
             prefix=f"{side} neighbour's ")),
+        *(v for side in signals.SIDES for v in _signals(
+            signals.MESSAGE, "input", required=False,
+            rename=lambda n, side=side: signals.neighbour_input(n, side),
+            prefix=f"optional (over a link): {side} neighbour's ")),
         *_signals(signals.CONTROL[:1], "output"),
         *_signals(signals.CONTROL[1:], "output", required=False),
         # the Settings' encoding: optional, a controller takes those it has
         *(Var(p.name, "parameter", type=p.kind.capitalize(), unit=p.unit or "", required=False,
               meaning=p.description) for p in PARAMETERS),
+    ),
+    # one per directed neighbour pair (docs/links.md): a network simulator can take its place
+    LINK: (
+        *_signals(signals.LINKED, "input", prefix="sender's "),
+        *_signals((signals.RECEIVER,), "input", required=False,
+                  prefix="optional (for the range): "),
+        *_signals(signals.LINKED, "output", rename=signals.held,
+                  prefix="the held (last arrived) message: sender's "),
+        *_signals(signals.MESSAGE[:1], "output"),
+        *_signals(signals.MESSAGE[1:], "output", required=False,
+                  prefix="optional (the relative law needs it): "),
+        Var("delay", "parameter", unit="s", required=False,
+            meaning="time from sending a message to its arrival"),
+        Var("period", "parameter", unit="s", required=False,
+            meaning="time between two messages of the sender"),
+        Var("loss", "parameter", unit="1", required=False,
+            meaning="probability that a message is lost"),
+        Var("range_sigma", "parameter", unit="m", required=False,
+            meaning="standard deviation of the range error"),
+        Var("seed", "parameter", type="Integer", required=False,
+            meaning="seed of the losses and range errors"),
+        Var("stream", "parameter", type="Integer", required=False,
+            meaning="the link's number in the mission (its own draws under one seed)"),
     ),
 }
 

@@ -18,8 +18,12 @@ from .run import drive
 def blocks_for(mission: Mission, fmus: dict[str, Path] | None = None) -> dict[str, Block]:
     """Our FMUs (built if needed) for each role, replaced by the mission's ``[blocks.*]`` (a
     project block named there is built here if missing or stale)."""
-    blocks = {role: Block(path, built_here=True)
-              for role, path in (fmus or fmu_build.ensure_built()).items()}
+    paths = dict(fmus or fmu_build.ensure_built())
+    if mission.link is None:  # no links: nothing of the link block is opened or checked
+        paths.pop(system_mod.LINK, None)
+    elif system_mod.LINK not in paths:
+        paths.update(fmu_build.ensure_built(blocks=(system_mod.LINK,)))
+    blocks = {role: Block(path, built_here=True) for role, path in paths.items()}
     for role, spec in mission.blocks:
         ours = fmu_build.is_project_fmu(spec.fmu)
         if ours:

@@ -11,7 +11,7 @@ from pathlib import Path
 from . import build
 
 ROLE = {"wave_field": "ocean", "two_layer_wave": "ocean", "wave_superposition": "ocean",
-        "drifter": "vehicle", "quadratic_drifter": "vehicle", "controller": "controller"}
+        "drifter": "vehicle", "quadratic_drifter": "vehicle", "controller": "controller", "link": "link"}
 
 
 def render(block: str, fmu: Path) -> str:

@@ -101,6 +101,17 @@ class Plan:
 
 
 @dataclass(frozen=True)
+class Link:
+    """``[link]``: every neighbour signal travels through an acoustic link block (fmus/model/link.py,
+    docs/links.md); without the table the neighbours' signals are wired directly, as in the paper."""
+    delay: float = 2.0  #: time from sending a message to its arrival [s]
+    period: float = 4.0  #: one message per period from each drifter to each neighbour [s]
+    loss: float = 0.0  #: probability that a message is lost
+    seed: int = 0  #: seed of the losses and the range errors (per link: its own stream)
+    range_sigma: float = 0.0  #: standard deviation of the range measured with each message [m]
+
+
+@dataclass(frozen=True)
 class Start:
     x: float
     z: float
@@ -115,7 +126,7 @@ class BlockSpec:
     parameters: tuple[tuple[str, object], ...] = ()  #: (FMU parameter name, start value)
 
 
-BLOCK_ROLES = ("ocean", "vehicle", "controller")
+BLOCK_ROLES = ("ocean", "vehicle", "controller", "link")
 
 
 @dataclass(frozen=True)
@@ -130,6 +141,7 @@ class Mission:
     blocks: tuple[tuple[str, BlockSpec], ...] = ()  #: (role, spec) for swapped-in FMUs
     site: Site | None = None  #: ``[site]``: where x = 0 is and when t = 0 is (orchestrator/site.py)
     metadata: tuple[tuple[str, str], ...] = ()  #: ``[metadata]``: ACDD attributes of the NetCDF file
+    link: Link | None = None  #: ``[link]``: neighbour signals over acoustic links (None: direct)
 
     @property
     def order(self) -> list[int]:
@@ -209,6 +221,17 @@ RANGES: dict[str, Range] = {
                         lo_open=True, hi_open=True),
     "mission.z2": Range(-11000.0, 0.0, "m", "inside the water column (-H, 0), away from z1 and "
                         "its mirror -H - z1", lo_open=True, hi_open=True),
+    "link.delay": Range(0.0, 1e4, "s", "from sending a message to its arrival (acoustic modems: "
+                        "~1 s per 1.5 km of range, plus the modem's own latency)"),
+    "link.period": Range(0.0, 1e4, "s", "one message per period from each drifter to each "
+                         "neighbour (acoustic modems: one every few seconds); at least "
+                         "simulation.step", lo_open=True),
+    "link.loss": Range(0.0, 1.0, "1", "probability that a message is lost (1: nothing ever "
+                       "arrives)", hi_open=True),
+    "link.seed": Range(0, 2**31 - 1, "1", "a 32-bit seed of the losses and range errors (each "
+                       "link draws its own stream from it)"),
+    "link.range_sigma": Range(0.0, 1e3, "m", "standard deviation of the measured range (acoustic "
+                              "ranging: ~0.1-1 m)"),
     "drifters": Range(2, 4096, "drifters", "a rendezvous needs two; memory and set-up bound "
                       "the fleet"),
     "drifters[i].x": Range(-1e6, 1e6, "m", "start within 1000 km of the origin"),
@@ -252,7 +275,7 @@ def ranges_markdown() -> str:
 
 
 _SECTIONS = {"wave": Wave, "drifter": DrifterModel, "controller": Controller,
-             "simulation": Simulation, "mission": Plan}
+             "simulation": Simulation, "mission": Plan, "link": Link}
 _FIELDS = {"mission": "plan"}  # section name -> Mission field, where they differ
 _TOP_LEVEL = set(_SECTIONS) | {"drifters", "fleet", "name", "blocks", "site", "metadata"}
 _FREE_SECTIONS = ("site", "metadata", "fleet")  #: parsed elsewhere (site.py, fleet.py), overridable too
@@ -376,6 +399,9 @@ def _validate(m: Mission) -> None:
     if s.step > period / 4:
         raise MissionError(f"simulation.step: {s.step!r} s does not resolve the wave period "
                            f"2 pi/omega = {period:.4g} s (at most a quarter of it)")
+    if m.link is not None and m.link.period < s.step * (1 - 1e-9):
+        raise MissionError(f"link.period: {m.link.period!r} s is shorter than simulation.step = "
+                           f"{s.step!r} s (a link sends at most one message per step)")
     p = m.plan
     for key in ("z1", "z2"):
         z = getattr(p, key)
@@ -570,6 +596,8 @@ def to_table(mission: Mission) -> dict:
     table = {"name": mission.name}
     for section in _SECTIONS:
         obj = getattr(mission, _FIELDS.get(section, section))
+        if obj is None:  # an optional section the mission does not use
+            continue
         table[section] = {f: getattr(obj, f) for f in obj.__dataclass_fields__
                           if getattr(obj, f) is not None}  # None: "not set" (TOML has no null)
     table["drifters"] = [{"x": d.x, "z": d.z, "v": d.v} for d in mission.drifters]
@@ -599,6 +627,8 @@ def to_toml(mission: Mission) -> str:
     table = to_table(mission)
     lines = [f"name = {_toml_value(table['name'])}"]
     for section in _SECTIONS:
+        if section not in table:
+            continue
         lines += ["", f"[{section}]"] + [f"{k} = {_toml_value(v)}"
                                         for k, v in table[section].items()]
     for section in _FREE_SECTIONS:

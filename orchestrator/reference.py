@@ -9,6 +9,10 @@ as in the co-simulation.  The commands are either held over the step (``referenc
 co-simulation is its coupling error alone) or re-evaluated at every stage from the current state
 (``"continuous"``: the paper's continuous-time loop, so the difference also holds the sampling of
 the controller).
+
+With ``[link]`` the neighbours' signals go through the same link model as the link FMU
+(fmus/model/link.py), one per directed pair with the same stream numbers, so the same messages are
+lost, delayed and measured (the range errors are the same draws).
 """
 from __future__ import annotations
 
@@ -17,9 +21,9 @@ import math
 import numpy as np
 
 
-from fmus.model import autonomy, vehicle, wave
+from fmus.model import autonomy, link, vehicle, wave
 from .mission import Mission
-from .system import controller_settings
+from .system import controller_settings, link_parameters
 from .observers.recorder import Recorder
 from .results import Results
 from .run import drive
@@ -55,6 +59,13 @@ class ReferenceStepper:
         self.uw = np.zeros(n) if self.tau > 0.0 else None
         self.t = 0.0
         self.sensed = None
+        # [link]: per line position, the links from its left and right neighbours (None: none)
+        self.links = None if mission.link is None else [
+            [link.Link(**link_parameters(mission, i, side))
+             if 0 <= npos < n else None
+             for side, npos in (("left", pos - 1), ("right", pos + 1))]
+            for pos, i in enumerate(mission.order)]
+        self.held = self.sent = None  # per position and side: the held message, what was sent
 
     # -- the run driver's stepper interface --------------------------------------------------
     def setup(self) -> None:
@@ -66,6 +77,8 @@ class ReferenceStepper:
     def sample(self, t: float, check: bool) -> None:
         self.t = t
         self.sensed = self.measure(t, self.x, self.z, self.vs)
+        if self.links is not None:
+            self.listen(t)
 
     def values(self) -> dict[str, np.ndarray]:
         v, a, _, fz = self.sensed
@@ -104,13 +117,48 @@ class ReferenceStepper:
              else np.zeros_like(x))
         return v, a, fx, fz
 
+    def listen(self, t) -> None:
+        """What every link holds at t: the senders' x, v, a at t and their broadcasts (as the
+        links see them in the co-simulation: decided one step before)."""
+        v, a = self.sensed[0].tolist(), self.sensed[1].tolist()
+        x = self.x.tolist()
+        said = [tuple(getattr(lg.broadcast, f) for f in autonomy.BROADCAST) for lg in self.logic]
+        self.sent = [[None, None] for _ in range(self.n)]
+        self.held = [[None, None] for _ in range(self.n)]
+        for pos, pair in enumerate(self.links):
+            for k, (lk, j) in enumerate(zip(pair, (pos - 1, pos + 1))):
+                if lk is not None:
+                    values = (x[j], v[j], a[j], *said[j])
+                    self.sent[pos][k] = values
+                    self.held[pos][k] = lk.outputs(t, values, x[j], x[pos])
+
+    @staticmethod
+    def _neighbour(msg):
+        """(x, v, a, t_sent) of a held message (start values before the first)."""
+        if msg is None:
+            return 0.0, 0.0, 0.0, link.NOT_SENT
+        return msg.values[0], msg.values[1], msg.values[2], msg.t_sent
+
     def commands(self, t, x, z, v, a, fz):
         """(u, w, e) of every drifter: each drifter's own DrifterLogic.command."""
+        if self.links is not None:
+            return self._linked_commands(t, x, z, v, a, fz)
         x, z, v, a, fz = (q.tolist() for q in (x, z, v, a, fz))
         out = np.empty((3, self.n))
         for i, (logic, l, r) in enumerate(zip(self.logic, self.left.tolist(), self.right.tolist())):
             out[:, i] = logic.command(t, x[i], z[i], v[i], a[i], fz[i], x[l], v[l], a[l],
                                       x[r], v[r], a[r])
+        return out
+
+    def _linked_commands(self, t, x, z, v, a, fz):
+        """commands() over links: the neighbours' signals are the held messages."""
+        x, z, v, a, fz = (q.tolist() for q in (x, z, v, a, fz))
+        out = np.empty((3, self.n))
+        for i, (logic, (ml, mr)) in enumerate(zip(self.logic, self.held)):
+            xl, vl, al, tl = self._neighbour(ml)
+            xr, vr, ar, tr = self._neighbour(mr)
+            out[:, i] = logic.command(t, x[i], z[i], v[i], a[i], fz[i], xl, vl, al, xr, vr, ar,
+                                      tl, tr)
         return out
 
     def rhs(self, t, x, z, vs, uw=None):
@@ -144,11 +192,31 @@ class ReferenceStepper:
 
     def decide(self, t, h, x, z, v, a, fz):
         """Every drifter's logic takes its samples at t; neighbours' broadcasts are one step old."""
+        if self.links is not None:
+            return self._linked_decide(t, h, x, z, v, a, fz)
         before = [autonomy.Broadcast(**vars(lg.broadcast)) for lg in self.logic]
         n = self.n
         for i, logic in enumerate(self.logic):
             l, r = max(i - 1, 0), min(i + 1, n - 1)
             logic.advance(t, h, x[i], z[i], v[i], a[i], fz[i], x[l], x[r], before[l], before[r])
+        if self.sampled:
+            self.held_u = self.commands(t, x, z, v, a, fz)[0]
+
+    def _linked_decide(self, t, h, x, z, v, a, fz):
+        """decide() over links: the held messages, then each link commits t."""
+        heard = [[autonomy.Broadcast(*m.values[3:]) if m is not None else autonomy.Broadcast()
+                  for m in pair] for pair in self.held]
+        x_ = x.tolist()
+        for pos, (pair, sent) in enumerate(zip(self.links, self.sent)):
+            for k, (lk, j) in enumerate(zip(pair, (pos - 1, pos + 1))):
+                if lk is not None:
+                    lk.advance(t, sent[k], x_[j], x_[pos])
+        for i, logic in enumerate(self.logic):
+            ml, mr = self.held[i]
+            xl, vl, al, tl = self._neighbour(ml)
+            xr, vr, ar, tr = self._neighbour(mr)
+            logic.advance(t, h, x[i], z[i], v[i], a[i], fz[i], xl, xr, heard[i][0], heard[i][1],
+                          (tl, vl, al, tr, vr, ar))
         if self.sampled:
             self.held_u = self.commands(t, x, z, v, a, fz)[0]
 

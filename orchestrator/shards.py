@@ -99,7 +99,7 @@ class Shard:
         """The exchange messages: [status, step, values...] for each neighbour, both ways."""
         master, full = self.master, self.full
         owner = {name: r for r, (a, b) in enumerate(self.bounds)
-                 for i in full.order[a:b] for name in system_mod.names(i)}
+                 for i in full.order[a:b] for name in system_mod.owned(i)}
         cross = {}
         for c in full.connections:
             a, b = owner[c.src[0]], owner[c.dst[0]]

@@ -13,19 +13,28 @@ Call order per communication step t_n -> t_n + h (all values at t_n are fresh, n
 4. vehicle_i set u; doStep;       get x, z         (state at t_n + h; u held, the flow
                                                     extrapolated along the path with grad)
 5. ocean_i, ctrl_i doStep                          (advance their clocks / internal state)
+
+With ``[link]`` every neighbour signal goes through a link instance per directed pair
+(``link<i>_left``: from drifter i's left neighbour to i), set and read between 2. and 3.:
+
+2b. link_i_side set the sender's x, v, a (its vehicle) and broadcast, and x_receiver;
+                get the held message, t_sent and range (fed to ctrl_i's <name>_<side> inputs)
+
+and stepped with the ocean and the controllers in 5.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 
-from fmus.model import autonomy, sensors, signals
+from fmus.model import autonomy, link, sensors, signals
 from fmus.model.settings import SEED_MAX, Settings
 from .mission import Mission
 
-OCEAN, VEHICLE, CONTROLLER = "wave_field", "drifter", "controller"
-ROLES = (OCEAN, VEHICLE, CONTROLLER)
-BLOCK_ROLE = {"ocean": OCEAN, "vehicle": VEHICLE, "controller": CONTROLLER}  # mission name -> role
+OCEAN, VEHICLE, CONTROLLER, LINK = "wave_field", "drifter", "controller", "link"
+ROLES = (OCEAN, VEHICLE, CONTROLLER)  #: every mission's roles (LINK only with [link])
+BLOCK_ROLE = {"ocean": OCEAN, "vehicle": VEHICLE, "controller": CONTROLLER,
+              "link": LINK}  # mission name -> role
 
 
 @dataclass
@@ -66,6 +75,28 @@ def names(i: int) -> tuple[str, str, str]:
     return f"ocean{i}", f"vehicle{i}", f"ctrl{i}"
 
 
+def link_name(i: int, side: str) -> str:
+    """The link instance bringing drifter i what its ``side`` neighbour sends: ``link2_left``."""
+    return f"link{i}_{side}"
+
+
+def link_stream(i: int, side: str) -> int:
+    """The link's own stream of losses and range errors under the mission's link seed."""
+    return 2 * i + signals.SIDES.index(side)
+
+
+def link_parameters(mission: Mission, i: int, side: str) -> dict:
+    lk = mission.link
+    return dict(delay=lk.delay, period=lk.period, loss=lk.loss, range_sigma=lk.range_sigma,
+                seed=lk.seed, stream=link_stream(i, side))
+
+
+def owned(i: int) -> tuple[str, ...]:
+    """The names of every instance drifter i may have: its ocean, vehicle and controller and the
+    links into it (a mission with [link] only)."""
+    return (*names(i), *(link_name(i, side) for side in signals.SIDES))
+
+
 def controller_settings(mission: Mission, position: int, index: int) -> Settings:
     """The Settings of drifter ``index``, at ``position`` along the line (0 = smallest initial x):
     the one mapping from a mission to a controller, for the FMU and the reference alike."""
@@ -74,6 +105,11 @@ def controller_settings(mission: Mission, position: int, index: int) -> Settings
     scales = sensors.signal_scales(w.H, w.alpha, w.k, w.omega)
     # the depth law's bound cannot exceed what the vehicle can do (docs/sea.md)
     M = c.M if d.u_max is None else min(c.M, d.u_max)
+    lk = mission.link
+    # over links a hop takes the delay, a few periods (losses) and the two steps a broadcast
+    # needs to reach the next link (docs/links.md)
+    hop = 0.0 if lk is None else (link.hop_time(lk.delay, lk.period, lk.loss)
+                                  + 2 * mission.simulation.step)
     return Settings(model=d.model_id, H=w.H, cd_over_m=d.cd_over_m, A=c.A, C=c.C, M=M,
                     u_max=d.u_max,
                     has_left=position > 0, has_right=position < len(mission.drifters) - 1,
@@ -81,7 +117,8 @@ def controller_settings(mission: Mission, position: int, index: int) -> Settings
                     estimate=plan.estimate, surface=plan.surface, alpha=w.alpha, k=w.k,
                     omega=w.omega, phi=w.phi, z1=plan.z1, z2=plan.z2, noise=plan.noise,
                     seed=(plan.seed * 100003 + index) % (SEED_MAX + 1),
-                    scales=tuple(scales[name] for name in sensors.SIGNALS))
+                    scales=tuple(scales[name] for name in sensors.SIGNALS),
+                    links=lk is not None, hop_time=hop)
 
 
 def engine_parameters(dm) -> dict:
@@ -106,6 +143,8 @@ def build(mission: Mission) -> System:
             *(sig.GRADIENT_NAMES if mission.simulation.coupling == "extrapolated" else ()))
     u = sig.COMMAND.name
     instances, connections = [], []
+    links = []  # the link instances, one per directed pair, along the line
+    into = {}  # receiver's controller -> the links into it
     for pos, i in enumerate(order):
         start = mission.drifters[i]
         ocean, vehicle, ctrl = names(i)
@@ -125,12 +164,28 @@ def build(mission: Mission) -> System:
             wire((vehicle if var in state else ocean, var), (ctrl, var))
         for side, npos, heard in (("left", pos - 1, autonomy.FROM_LEFT),
                                   ("right", pos + 1, autonomy.FROM_RIGHT)):
-            if 0 <= npos < n:
-                _, their_vehicle, their_ctrl = names(order[npos])
+            if not 0 <= npos < n:
+                continue
+            _, their_vehicle, their_ctrl = names(order[npos])
+            if mission.link is None:  # direct: the paper's ideal communication
                 for var in sig.names(sig.NEIGHBOUR):
                     wire((their_vehicle, var), (ctrl, sig.neighbour_input(var, side)))
                 for var in heard:
                     wire((their_ctrl, var), (ctrl, sig.neighbour_input(var, side)))
+                continue
+            lk = link_name(i, side)
+            instances.append(Instance(lk, LINK, link_parameters(mission, i, side)))
+            links.append(lk)
+            into.setdefault(ctrl, []).append(lk)
+            for var in sig.names(sig.NEIGHBOUR):
+                wire((their_vehicle, var), (lk, var))
+            for var in heard:
+                wire((their_ctrl, var), (lk, var))
+            wire((vehicle, position[0]), (lk, sig.RECEIVER.name))
+            for var in (*sig.names(sig.NEIGHBOUR), *heard):
+                wire((lk, sig.held(var)), (ctrl, sig.neighbour_input(var, side)))
+            for var in sig.names(sig.MESSAGE):
+                wire((lk, var), (ctrl, sig.neighbour_input(var, side)))
         wire((ctrl, u), (vehicle, u))
 
     line = [names(i) for i in order]
@@ -140,17 +195,28 @@ def build(mission: Mission) -> System:
     ctrl_out = (*sig.names(sig.CONTROL), *sig.names(sig.BROADCAST))
     feedthrough = tuple(v for v in state if v not in position)  # v, a: the flow's images
 
+    # what the controllers read of each link (held copies, t_sent, range), in wiring order
+    link_out = {}
+    for conn in connections:
+        if conn.src[0] in links:
+            link_out.setdefault(conn.src[0], []).append(conn.src[1])
+    through_links = [
+        Phase("set", tuple((lk, tuple(inputs_of[lk])) for lk in links)),
+        Phase("get", tuple((lk, tuple(link_out[lk])) for lk in links)),
+    ] if links else []
     schedule = [
         Phase("set", tuple((o, position) for o, _, _ in line)),
         Phase("get", tuple((o, flow) for o, _, _ in line)),
         Phase("set", tuple((v, flow) for _, v, _ in line)),
         Phase("get", tuple((v, feedthrough) for _, v, _ in line)),
+        *through_links,
         Phase("set", tuple((c, tuple(inputs_of[c])) for _, _, c in line)),
         Phase("get", tuple((c, ctrl_out) for _, _, c in line)),
         Phase("set", tuple((v, (u,)) for _, v, _ in line)),
         Phase("step", tuple((v, ()) for _, v, _ in line)),
         Phase("get", tuple((v, position) for _, v, _ in line)),
-        Phase("step", tuple((name, ()) for o, _, c in line for name in (o, c))),
+        Phase("step", tuple((name, ()) for o, _, c in line
+                            for name in (o, c, *into.get(c, ())))),
     ]
     # after initialisation, read every output another block reads before its producer's first get
     prologue = [Phase("get", tuple((v, position) for _, v, _ in line)),
@@ -159,8 +225,8 @@ def build(mission: Mission) -> System:
     for signal, role in ((*((s, 1) for s in state[:3]), *((s, 2) for s in sig.names(sig.CONTROL)),
                           ("phase", 2), *((p, 2) for p in sig.ESTIMATES))):
         records[signal] = [(names(i)[role], signal) for i in range(len(mission.drifters))]
-    return System(instances, connections, prologue, schedule, record_after=5, records=records,
-                  order=list(order))
+    return System(instances, connections, prologue, schedule,
+                  record_after=5 + len(through_links), records=records, order=list(order))
 
 
 def cut(system: System, lo: int, hi: int) -> System:
@@ -171,7 +237,7 @@ def cut(system: System, lo: int, hi: int) -> System:
     ``exchange_at`` is the first phase that reads a value produced in another shard; every
     such value is read there (checked), so one exchange per step, just before it, suffices.
     """
-    keep = {name for i in system.order[lo:hi] for name in names(i)}
+    keep = {name for i in system.order[lo:hi] for name in owned(i)}
     roles = {inst.name: inst.role for inst in system.instances}
     connections = [c for c in system.connections if c.src[0] in keep or c.dst[0] in keep]
     external = {name: roles[name] for c in connections for name in (c.src[0], c.dst[0])

@@ -10,7 +10,7 @@ from fmpy import read_model_description, simulate_fmu
 
 from fmus.model import wave
 
-BLOCKS = ("wave_field", "drifter", "controller", "two_layer_wave", "wave_superposition",
+BLOCKS = ("wave_field", "drifter", "controller", "link", "two_layer_wave", "wave_superposition",
           "quadratic_drifter")
 
 

@@ -19,12 +19,18 @@ Everything a drifter learns about the others comes from its two line-graph neigh
 - a common surfacing time: each drifter that sees "all ready" proposes t + (N + 1) h, and the
   minimum floods along the line; it reaches everyone within N - 1 steps, before it is due, so all
   rise together.
+
+Over acoustic links (``Settings.links``, fmus/model/link.py) the neighbours' signals are the last
+message that arrived, stamped with its send time: positions are carried forward from the send time
+(dead reckoning on the neighbour's own velocity), a side nothing has arrived from yet does not
+count, readiness latches once reached, and the surfacing time leaves ``hop_time`` per hop. Why the
+protocol still completes (monotone flags, consistent snapshots, exact sums): docs/links.md.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-from . import consensus, control, sensors, vehicle
+from . import consensus, control, link, sensors, vehicle
 from .estimation import estimator
 from .settings import Settings
 
@@ -91,6 +97,7 @@ class DrifterLogic:
         self.own_estimate = None  # this drifter's own (alpha, k, omega, phi), before consensus
         self.estimator = None
         self.met_since = None
+        self.ready = False  # over links: latched once reached
         self.z_hold = None
         self.sensors = sensors.Sensors(s.noise, s.seed, dict(zip(sensors.SIGNALS, s.scales)))
         if s.estimate:
@@ -103,22 +110,47 @@ class DrifterLogic:
         self.broadcast.phase = self.phase
 
     # -- the vertical command at time t (pure) -------------------------------------------------
-    def command(self, t, x, z, v, a, fz, xl, vl, al, xr, vr, ar):
+    def heard(self, t, x, v, a, t_sent, present: bool):
+        """A neighbour's (x, v, a) as the laws take it at t, and 1.0 if it counts (0.0: no such
+        neighbour, or over links nothing has arrived from it yet).  Over links the held message
+        is from ``t_sent``: its position is carried forward to t on its velocity (and, for the
+        drag model, its velocity on its acceleration; a Lagrangian drifter's acceleration is the
+        flow's change along its path, which the laws do not use)."""
+        if not present:
+            return x, v, a, 0.0
+        if not self.s.links:
+            return x, v, a, 1.0
+        if t_sent <= link.NOT_SENT / 2:
+            return x, v, a, 0.0
+        age = t - t_sent
+        if self.s.model == vehicle.DRAG:
+            return x + (v + 0.5 * a * age) * age, v + a * age, a, 1.0
+        return x + v * age, v, a, 1.0
+
+    def command(self, t, x, z, v, a, fz, xl, vl, al, xr, vr, ar, tl=link.NOT_SENT,
+                tr=link.NOT_SENT):
         """(u, w, e) at t: u is the vertical speed through the water, never more than the
-        vehicle's u_max (Settings.M is already capped by it)."""
-        u, w, e = self._command(t, x, z, v, a, fz, xl, vl, al, xr, vr, ar)
+        vehicle's u_max (Settings.M is already capped by it).  ``tl``, ``tr``: send times of the
+        neighbours' signals (used over links only)."""
+        s = self.s
+        if s.links:
+            xl, vl, al, hl = self.heard(t, xl, vl, al, tl, s.has_left)
+            xr, vr, ar, hr = self.heard(t, xr, vr, ar, tr, s.has_right)
+        else:
+            hl, hr = float(s.has_left), float(s.has_right)
+        u, w, e = self._command(t, x, z, v, a, fz, xl, vl, al, xr, vr, ar, hl, hr)
         if self.s.u_max is not None:
             u = vehicle.engine_command(u, self.s.u_max)
         return u, w, e
 
-    def _command(self, t, x, z, v, a, fz, xl, vl, al, xr, vr, ar):
+    def _command(self, t, x, z, v, a, fz, xl, vl, al, xr, vr, ar, hl, hr):
         s = self.s
         phase = self.phase
         if phase == RENDEZVOUS:
             alpha, k, omega, phi = self.params
             return control.controller_outputs_scalar(s.model, s.A, s.C, s.M, s.H, alpha, k, omega, phi,
                                               s.cd_over_m, t, x, z, v, a, fz, xl, vl, al, xr, vr,
-                                              ar, float(s.has_left), float(s.has_right))
+                                              ar, hl, hr)
         if phase == SURFACE:
             return -fz + s.M, 0.0, 0.0
         if phase == DONE:
@@ -129,8 +161,12 @@ class DrifterLogic:
         return control.depth_keeping_command(z, target, fz, s.keep_gain, s.M), 0.0, 0.0
 
     # -- the decisions at the end of a step ----------------------------------------------------
-    def advance(self, t, h, x, z, v, a, fz, xl, xr, left: Broadcast, right: Broadcast) -> None:
-        """Take the step's samples (all at t) and the neighbours' broadcasts; decide for t + h."""
+    def advance(self, t, h, x, z, v, a, fz, xl, xr, left: Broadcast, right: Broadcast,
+                stamps=None) -> None:
+        """Take the step's samples (all at t) and the neighbours' broadcasts; decide for t + h.
+
+        ``stamps`` (over links): (t_sent, v, a) of the left and of the right neighbour's held
+        message, ``(tl, vl, al, tr, vr, ar)``, to bring their positions to t."""
         s, b = self.s, self.broadcast
         b.count_L = left.count_L + 1.0 if s.has_left else 0.0
         b.count_R = right.count_R + 1.0 if s.has_right else 0.0
@@ -142,7 +178,7 @@ class DrifterLogic:
         elif self.phase == CONSENSUS:
             self._consensus(t, left, right)
         elif self.phase == RENDEZVOUS:
-            self._rendezvous(t, h, n, x, xl, xr, left, right)
+            self._rendezvous(t, h, n, x, xl, xr, left, right, stamps)
         elif self.phase == SURFACE and z >= 0.0:
             self._enter(DONE, t)
         b.phase = self.phase
@@ -186,20 +222,32 @@ class DrifterLogic:
             self._publish_estimate()
             self._enter(RENDEZVOUS, t)
 
-    def _rendezvous(self, t, h, n, x, xl, xr, left: Broadcast, right: Broadcast) -> None:
+    def _rendezvous(self, t, h, n, x, xl, xr, left: Broadcast, right: Broadcast,
+                    stamps=None) -> None:
         s, b = self.s, self.broadcast
         if not s.surface:
             return
+        if s.links:  # the held positions brought to t; a side not heard from is not met
+            tl, vl, al, tr, vr, ar = stamps if stamps is not None else (link.NOT_SENT, 0.0, 0.0) * 2
+            xl, _, _, hl = self.heard(t, xl, vl, al, tl, s.has_left)
+            xr, _, _, hr = self.heard(t, xr, vr, ar, tr, s.has_right)
+            unheard = (s.has_left and not hl) or (s.has_right and not hr)
+        else:
+            unheard = False
         gap = max(abs(x - xl) if s.has_left else 0.0, abs(x - xr) if s.has_right else 0.0)
         # the spread is at most the sum of the N - 1 gaps along the line: gaps below
         # tolerance / (N - 1) everywhere guarantee the fleet's spread is below the tolerance
-        if gap < s.tolerance / max(1, n - 1):
+        if gap < s.tolerance / max(1, n - 1) and not unheard:
             self.met_since = t if self.met_since is None else self.met_since
         else:
             self.met_since = None
         ready = self.met_since is not None and t - self.met_since >= s.dwell_time
+        if s.links:  # latched: a flag that travels over lossy links must never be taken back
+            ready = self.ready = self.ready or ready
         b.ready_L, b.ready_R = chain(ready, left.ready_L, right.ready_R, s.has_left, s.has_right)
         proposal = t + (n + 1) * h if (b.ready_L and b.ready_R) else NEVER
+        if proposal < NEVER and s.hop_time > 0.0:  # time for it to reach the far end
+            proposal += (n - 1) * s.hop_time
         b.t_surface = min(proposal, b.t_surface,
                           left.t_surface if s.has_left else NEVER,
                           right.t_surface if s.has_right else NEVER)

@@ -45,6 +45,12 @@ class Settings:
     #: the vehicle's largest vertical speed through the water [m/s]; every command is clipped to
     #: it (None: no limit; FMU encoding vehicle.NO_LIMIT = 0)
     u_max: float | None = None
+    #: the neighbours' signals come over links (fmus/model/link.py): stamped with their send time,
+    #: held between messages, possibly none yet; readiness latches (docs/links.md)
+    links: bool = False
+    #: the time news takes per hop along the line over the links [s]; the surfacing time leaves
+    #: (N - 1) of them for it to reach every drifter (0: one communication step, direct wiring)
+    hop_time: float = 0.0
     keep_gain: float = 0.5  #: depth keeping: dz/dt = -keep_gain (z - z_target) [1/s] (not a parameter)
 
     @property
@@ -130,6 +136,10 @@ PARAMETERS = (
     Parameter("seed", "integer", None, "seed of the simulated sensor noise", 0, SEED_MAX),
     Parameter("u_max", "real", "m/s", "the vehicle's largest vertical speed through the water "
               "(0: no limit); every command is clipped to it", 0.0),
+    Parameter("links", "boolean", None, "the neighbour signals come over links: stamped with "
+              "their send time (t_sent_left, t_sent_right), held between messages"),
+    Parameter("hop_time", "real", "s", "time news takes per hop along the line over the links "
+              "(0: one communication step)", 0.0),
     *(Parameter(f"scale_{name}", "real", unit,
                 f"scale of the {name} signal for the noise model (docs/estimation.md)", 0.0)
       for name, unit in zip(SENSED, ("m", "m", "m/s", "m/s", "m/s2"))),

@@ -58,6 +58,23 @@ BROADCAST = tuple(Signal(f.name, _BROADCAST_UNITS.get(f.name, "1"), f"broadcast:
                   for f in fields(Broadcast))
 ESTIMATES = tuple(s.name for s in BROADCAST if s.name.endswith("_hat"))  #: recorded per drifter
 
+# --- the link: one sender's signals in, the last message that arrived out (fmus/model/link.py) --
+#: what a link carries: the sender vehicle's x, v, a and every field of its controller's broadcast
+#: (a link wired to a receiver's left side carries what the controller reads from the left, ...)
+LINKED = (*NEIGHBOUR, *BROADCAST)
+RECEIVER = Signal("x_receiver", "m", "the receiver's own position along the wave propagation "
+                  "direction (for the range)")
+#: the link's outputs besides the held message: its send time and the measured range
+T_SENT = Signal("t_sent", "s", "send time of the held message (-1e300 before the first arrived)")
+RANGE = Signal("range", "m", "measured range at the send time: the signed along-wave offset "
+               "x_sender - x_receiver plus the range error")
+MESSAGE = (T_SENT, RANGE)
+
+
+def held(name: str) -> str:
+    """The link output holding the last message's copy of input ``name``: ``x_held``."""
+    return f"{name}_held"
+
 
 def neighbour_input(name: str, side: str) -> str:
     """The controller input carrying a neighbour's signal: ``x_left``, ``t_surface_right``."""

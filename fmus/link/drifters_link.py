@@ -1,0 +1,61 @@
+"""Acoustic link FMU, one per directed neighbour pair: delay, one message per period, seeded loss,
+hold-last, and the range measured with each message that arrives (fmus/model/link.py)."""
+from ..model import autonomy, link, signals
+from ..model.settings import SEED_MAX
+from ..slave_base import Slave
+
+
+class Link(Slave):
+    author = "drifters project"
+    description = ("Acoustic link from a drifter to one neighbour: one message per period, lost "
+                   "with a seeded probability, delivered after a delay and held until the next; "
+                   "measures the range with each message")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.parameter("delay", 2.0, "time from sending a message to its arrival", "s", 0.0)
+        self.parameter("period", 4.0, "time between two messages of the sender", "s", 0.0)
+        self.parameter("loss", 0.0, "probability that a message is lost", "1", 0.0, 1.0)
+        self.parameter("range_sigma", 0.0, "standard deviation of the range error", "m", 0.0)
+        self.parameter("seed", 0, "seed of the losses and range errors", kind="integer",
+                       minimum=0, maximum=SEED_MAX)
+        self.parameter("stream", 0, "this link's number in the mission (its own losses and "
+                       "errors under one seed)", kind="integer", minimum=0, maximum=SEED_MAX)
+        self._names = signals.names(signals.LINKED)
+        self._starts = tuple(autonomy.NEVER if n == "t_surface" else 0.0 for n in self._names)
+        for sig, start in zip(signals.LINKED, self._starts):
+            self.input(sig.name, start, f"sender's {sig.description}", sig.unit)
+        self.input(signals.RECEIVER.name, 0.0, signals.RECEIVER.description, signals.RECEIVER.unit)
+        for sig, start in zip(signals.LINKED, self._starts):
+            self.output(signals.held(sig.name), f"held message: sender's {sig.description}",
+                        sig.unit)
+            setattr(self, signals.held(sig.name), start)  # before the first message arrives
+        for sig in signals.MESSAGE:
+            self.output(sig.name, sig.description, sig.unit)
+        self.t_sent = link.NOT_SENT
+        self._held_names = tuple(signals.held(n) for n in self._names)
+        self.model = None
+        self._shown = None  # the message the outputs show
+        self.start()
+
+    def start(self):
+        self.model = link.Link(self.delay, self.period, self.loss, self.range_sigma, self.seed,
+                               self.stream)
+        self._shown = None
+
+    def _values(self):
+        return tuple(getattr(self, n) for n in self._names)
+
+    def advance(self, t, dt):
+        self.model.advance(t, self._values(), self.x, self.x_receiver)
+
+    def refresh(self):
+        if self.model is None:
+            return
+        m = self.model.outputs(self._time, self._values(), self.x, self.x_receiver)
+        if m is None or m is self._shown:
+            return
+        self._shown = m
+        for name, value in zip(self._held_names, m.values):
+            setattr(self, name, value)
+        self.t_sent, self.range = m.t_sent, m.range
