@@ -195,7 +195,10 @@ def export(mission: Mission, directory: str | Path, fmus: dict[str, Path] | None
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     copies = {}
-    for role in system_mod.ROLES:
+    roles = (*system_mod.ROLES, *((system_mod.LINK,) if mission.link is not None else ()))
+    if mission.link is not None and system_mod.LINK not in fmus:
+        fmus.update(fmu_build.ensure_built(blocks=(system_mod.LINK,)))
+    for role in roles:
         copies[role] = directory / f"{role}.fmu"
         if Path(fmus[role]).resolve() != copies[role].resolve():
             shutil.copyfile(fmus[role], copies[role])
