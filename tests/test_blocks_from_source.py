@@ -30,6 +30,10 @@ CASES = {
                                   fz=r.normal(0, 0.1), x_left=r.uniform(0, 80),
                                   v_left=r.normal(0, 0.2), x_right=r.uniform(0, 80),
                                   v_right=r.normal(0, 0.2))),
+    "link": (dict(delay=1.0, period=1.0, loss=0.3, range_sigma=0.2, seed=3, stream=1),
+             lambda r: dict(x=r.uniform(0, 80), v=r.normal(0, 0.2), a=r.normal(0, 0.01),
+                            ready_L=float(r.integers(0, 2)), sum_alpha_L=r.uniform(0, 30),
+                            x_receiver=r.uniform(0, 80))),
 }
 
 
