@@ -30,11 +30,12 @@ def blocks_for(mission: Mission, fmus: dict[str, Path] | None = None) -> dict[st
 
 
 class CosimStepper:
-    """The FMI master as the run driver's stepper (orchestrator/run.py)."""
+    """An FMI master as the run driver's stepper (orchestrator/run.py): a ``Master`` in this
+    process, or a ``shards.ShardedMaster`` (the same surface) over several."""
 
-    def __init__(self, mission: Mission, blocks: dict[str, Block], fmi_logger=None):
-        self.mission = mission
-        self.master = Master(system_mod.build(mission), blocks, fmi_logger=fmi_logger)
+    def __init__(self, mission: Mission, master):
+        self.mission, self.master = mission, master
+        self._phase = None  # the last record's phases: who failed, if the run stops "failed"
 
     @property
     def t(self) -> float:
@@ -48,22 +49,17 @@ class CosimStepper:
         sim = self.mission.simulation
         self.master.setup(0.0, sim.n_steps * sim.step)
 
-    def begin(self, step: float) -> None:
-        self.master.begin(step)
+    def run(self, step: float, n_steps: int, record_every: int, on_record, on_progress=None):
+        def record(t, values):
+            self._phase = values["phase"]
+            return on_record(t, values)
 
-    def sample(self, t: float, check: bool) -> None:
-        self.master.sample(t, check)
-
-    def values(self) -> dict:
-        return self.master.values()
-
-    def advance(self, t: float) -> None:
-        self.master.advance(t)
+        return self.master.run(step, n_steps, record_every, record, on_progress)
 
     def failures(self) -> dict[int, str]:
-        phase = self.master.values()["phase"]
+        failed = np.nonzero(self._phase == FAILED)[0] if self._phase is not None else ()
         return {int(i): self.master.read_string(system_mod.names(int(i))[2], "failure")
-                for i in np.nonzero(phase == FAILED)[0]}
+                for i in failed}
 
     def close(self) -> None:
         self.master.close()
@@ -79,11 +75,12 @@ def simulate(mission: Mission, fmus: dict[str, Path] | None = None, progress=Non
     ends, so its files hold every record made, also after a fault or a KeyboardInterrupt.
     ``fmi_logger`` (a ``logging.Logger``) turns FMI logging on and receives the FMUs' messages.
     """
+    system, blocks = system_mod.build(mission), blocks_for(mission, fmus)
     if processes > 1 or transport is not None:  # the line cut into shards: the same results
-        from .shards import simulate as sharded
+        from .shards import ShardedMaster
 
-        return sharded(mission, blocks_for(mission, fmus),
-                       recorder or Recorder(mission, "co-simulation"), progress, processes,
-                       transport)
-    return drive(mission, CosimStepper(mission, blocks_for(mission, fmus), fmi_logger),
+        master = ShardedMaster(system, blocks, processes, transport)
+    else:
+        master = Master(system, blocks, fmi_logger=fmi_logger)
+    return drive(mission, CosimStepper(mission, master),
                  recorder or Recorder(mission, "co-simulation"), progress)

@@ -22,6 +22,7 @@ from .mission import Mission
 from .system import controller_settings
 from .observers.recorder import Recorder
 from .results import Results
+from .lockstep import lockstep
 from .run import drive
 
 
@@ -60,8 +61,8 @@ class ReferenceStepper:
     def setup(self) -> None:
         pass
 
-    def begin(self, step: float) -> None:
-        pass
+    def run(self, step: float, n_steps: int, record_every: int, on_record, on_progress=None):
+        return lockstep(self, step, n_steps, record_every, on_record, on_progress)
 
     def sample(self, t: float, check: bool) -> None:
         self.t = t

@@ -1,12 +1,11 @@
-"""The one run driver: records, the stop rule and errors, over a stepper (FMI master or reference).
+"""The one run driver: records, the stop rule and errors, over a stepper (FMI master, shards or
+the reference).
 
 A stepper advances a whole fleet over communication steps and knows nothing of records or of
-when a mission is over; this driver knows nothing of FMI or of integrators.  Per step n
-(t = n h):
-
-``lockstep`` samples every signal at t, hands ``stepper.values()`` to the recorder at record
-times, where the stop rule reads the phases (the run ends when every drifter has surfaced,
-"done", or one estimator failed), then advances to t + h.
+when a mission is over; this driver knows nothing of FMI, processes or integrators.  The stepper's
+``run`` calls ``on_record(t, values)`` at every record time (``lockstep`` for the master and the
+reference; a protocol step across processes for shards), where the driver records and applies
+the stop rule: the run ends when every drifter has surfaced ("done") or one estimator failed.
 
 However the run ends (stop time, mission over, a fault, Ctrl-C) the recorder is closed with the
 reason, so its files hold every record made.
@@ -19,7 +18,6 @@ from typing import Protocol
 import numpy as np
 
 from fmus.model.autonomy import DONE, FAILED
-from .lockstep import lockstep
 from .master import Fault, InterfaceError
 from .mission import Mission
 from .observers.recorder import Recorder
@@ -32,13 +30,8 @@ class Stepper(Protocol):
 
     def setup(self) -> None: ...  # everything before t = 0; InterfaceError: nothing ran
 
-    def begin(self, step: float) -> None: ...  # once, before the first sample
-
-    def sample(self, t: float, check: bool) -> None: ...
-
-    def values(self) -> dict[str, np.ndarray]: ...  # signal -> per drifter, in mission order
-
-    def advance(self, t: float) -> None: ...
+    def run(self, step: float, n_steps: int, record_every: int, on_record,
+            on_progress=None) -> float | None: ...  # on_record(t, signal -> per drifter)
 
     def failures(self) -> dict[int, str]: ...  # drifter index -> why its estimator failed
 
@@ -74,8 +67,7 @@ def drive(mission: Mission, stepper: Stepper, recorder: Recorder, progress=None)
                 outcome["why"] = mission_over(values["phase"])
                 return outcome["why"]
 
-            stepper.begin(sim.step)
-            lockstep(stepper, sim.step, sim.n_steps, sim.record_every, on_record, progress)
+            stepper.run(sim.step, sim.n_steps, sim.record_every, on_record, progress)
             why = outcome.get("why")
             error = _estimation_failure(stepper.t, stepper.failures()) if why == "failed" else None
         except Fault as exc:

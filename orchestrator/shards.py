@@ -17,7 +17,8 @@ error line.  A shard that dies or hangs is noticed at the next message it owes
 (``transport.PeerLost`` / ``PeerTimeout``); the others then stop, rank 0 closes the records it
 has and local shard processes are ended.
 
-``ShardedMaster`` is rank 0's side and looks like a ``Master`` to ``cosim.simulate``; ``serve``
+``ShardedMaster`` is rank 0's side and looks like a ``Master`` to the run driver's stepper
+(``cosim.CosimStepper``); ``serve``
 is the other ranks'.  Carriers: ``transport.SocketTransport`` (local processes, ``--processes``)
 and ``transport.MPITransport`` (``mpirun ... --mpi``).
 """
@@ -28,7 +29,6 @@ import multiprocessing
 import os
 import signal
 import sys
-import time
 
 import numpy as np
 
@@ -276,7 +276,7 @@ def _decider(shard: Shard, on_record):
 
 class ShardedMaster:
     """Rank 0 of a sharded run, with ``Master``'s surface (``setup``, ``run``, ``close``, ``t``,
-    ``steps_done``, ``read_string``) for ``cosim.simulate``.  Without a transport it starts
+    ``steps_done``, ``read_string``) for ``cosim.CosimStepper``.  Without a transport it starts
     ``processes - 1`` local shard processes joined by sockets."""
 
     def __init__(self, system: system_mod.System, blocks: dict, processes: int = 2,
@@ -453,50 +453,3 @@ def serve(transport, system: system_mod.System) -> int:
     finally:
         shard.close()
         transport.close()
-
-
-def simulate(mission, blocks: dict, recorder, progress=None, processes: int = 2,
-             transport=None):
-    """``cosim.simulate`` over shards (rank 0's side): the run driver's contract
-    (``orchestrator/run.py``: records, stop rule, errors, the recorder closed however the run
-    ends) around a ``ShardedMaster``, whose record point is a protocol step of its own."""
-    from .run import _estimation_failure, mission_over
-
-    sim = mission.simulation
-    master = ShardedMaster(system_mod.build(mission), blocks, processes, transport)
-    outcome = {}
-
-    def on_record(t, values):
-        recorder(t, values)
-        outcome["why"] = mission_over(values["phase"])
-        outcome["phase"] = values["phase"]
-        return outcome["why"]
-
-    error, interrupted, started = "stopped by an unexpected error", False, time.perf_counter()
-    try:
-        try:
-            try:
-                master.setup(0.0, sim.n_steps * sim.step)
-            except InterfaceError:
-                recorder.discard()  # nothing ran: leave no empty trajectories file behind
-                raise
-            started = time.perf_counter()
-            master.run(sim.step, sim.n_steps, sim.record_every, on_record, progress)
-            if outcome.get("why") == "failed":
-                failed = np.nonzero(outcome["phase"] == FAILED)[0]
-                error = _estimation_failure(master.t, {
-                    int(i): master.read_string(system_mod.names(int(i))[2], "failure")
-                    for i in failed})
-            else:
-                error = None
-        except Fault as exc:
-            error = str(exc)
-        except KeyboardInterrupt:
-            error, interrupted = f"interrupted by the user at t={master.t:g} s", True
-        finally:
-            wall = time.perf_counter() - started
-            master.close()
-    finally:
-        recorder.close(error, interrupted)
-    return recorder.results(wall_s=wall, fmu_steps=master.steps_done, error=error,
-                            interrupted=interrupted)
