@@ -15,9 +15,9 @@ Every value is checked here, naming the key, before anything runs.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
+
+from .values import finite_number
 
 LAYOUTS = ("line", "random")
 MAX_DRIFTERS = 10_000  #: 3 FMU instances each; beyond this a fleet is a typo, not a mission
@@ -30,10 +30,7 @@ class FleetError(ValueError):
 
 
 def _number(key: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-            not math.isfinite(float(value)):
-        raise FleetError(f"fleet.{key}: expected a finite number, got {value!r}")
-    return float(value)
+    return finite_number(f"fleet.{key}", value, FleetError)
 
 
 def _depth(key: str, value: float, H: float) -> float:

@@ -17,6 +17,7 @@ from fmus.model import dispersion, vehicle
 
 from . import fleet as fleet_mod
 from .site import Site, SiteError, parse_metadata, parse_site
+from .values import finite_number, show as _show
 
 
 class MissionError(ValueError):
@@ -218,12 +219,6 @@ RANGES: dict[str, Range] = {
 MAX_FLOW_SPEED = 10.0  #: [m/s] the fastest flow a wave may have (alpha * max(pi/H, k))
 
 
-def _show(value, limit: int = 40) -> str:
-    """repr of a user's value, cut short: a message stays one readable line."""
-    text = repr(value)
-    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
-
-
 def check_range(key: str, value, where: str | None = None) -> None:
     """MissionError naming ``where`` (default ``key``), the value and RANGES[key]."""
     r = RANGES[key]
@@ -259,15 +254,7 @@ _FREE_SECTIONS = ("site", "metadata", "fleet")  #: parsed elsewhere (site.py, fl
 
 
 def _number(section: str, key: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise MissionError(f"{section}.{key}: expected a number, got {_show(value)}")
-    try:
-        value = float(value)
-    except OverflowError:
-        raise MissionError(f"{section}.{key}: {_show(value)} is too large for a number") from None
-    if not math.isfinite(value):
-        raise MissionError(f"{section}.{key}: must be finite, got {value!r}")
-    return value
+    return finite_number(f"{section}.{key}", value, MissionError)
 
 
 def _section(name: str, table) -> object:

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .values import finite_number
+
 #: WGS 84 ellipsoid
 WGS84_A = 6378137.0  #: semi-major axis [m]
 WGS84_F = 1 / 298.257223563  #: flattening
@@ -75,12 +77,7 @@ _TYPES = ("person", "group", "institution", "position")
 
 
 def _number(key: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise SiteError(f"site.{key}: expected a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise SiteError(f"site.{key}: must be finite, got {value!r}")
-    return value
+    return finite_number(f"site.{key}", value, SiteError)
 
 
 def _start(value) -> str:

@@ -36,6 +36,7 @@ from typing import Callable
 
 from . import mission as mission_mod
 from .mission import MissionError
+from .values import finite_number, show
 
 #: summary -> column, computed on the worker; add a metric here and it becomes a column
 METRICS: dict[str, Callable[[dict], object]] = {
@@ -96,9 +97,7 @@ def _flatten(table: dict, prefix: str = "", leaf=lambda v: not isinstance(v, dic
 
 
 def _number(where: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise SweepError(f"{where}: expected a finite number, got {value!r}")
-    return float(value)
+    return finite_number(where, value, SweepError)
 
 
 def _distribution(where: str, spec) -> tuple[str, float, float]:
@@ -182,7 +181,7 @@ def load(path: str | Path, allow_long: bool = False) -> Sweep:
         random, leaf=lambda v: not isinstance(v, dict) or set(v) & set(DISTRIBUTIONS)).items()}
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
         raise SweepError(f"{path}: random.seed: expected an integer in [0, 2^63), "
-                         f"got {mission_mod._show(seed)}")
+                         f"got {show(seed)}")
     if draws_spec or count is not None:
         if isinstance(count, bool) or not isinstance(count, int) or count <= 0 or count > 2**62:
             raise SweepError(f"{path}: random.count: expected a positive integer, got {count!r}")

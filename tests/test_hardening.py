@@ -7,6 +7,7 @@ stop, files that pandas/xarray read and a summary.json that says how far the run
 from __future__ import annotations
 
 import json
+import math
 import os
 import pathlib
 import re
@@ -14,6 +15,7 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 import zipfile
 
 import pytest
@@ -495,3 +497,38 @@ def test_a_full_disk_is_one_line_naming_the_file_and_the_records_stay_readable(s
         with xr.open_dataset(out / name) as ds:
             table = ds["x"].values.T
     assert len(table) > 1000
+
+
+# one number a user typed, in every table that takes numbers (orchestrator/values.py): a TOML
+# integer too large for a float (1e400 as digits) used to escape [fleet], [site] and sweeps as an
+# OverflowError traceback
+NOT_NUMBERS = [10 ** 400, -(10 ** 400), math.nan, math.inf, True, "3", [1.0]]
+
+
+@pytest.mark.parametrize("bad", NOT_NUMBERS,
+                         ids=["int_1e400", "int_-1e400", "nan", "inf", "true", "text", "list"])
+@pytest.mark.parametrize("where, table", [
+    ("wave.alpha", lambda v: {"wave": {"alpha": v}}),
+    ("drifters[0].x", lambda v: {"drifters": [{"x": v, "z": -10.0}]}),
+    ("fleet.x0", lambda v: {"drifters": [], "fleet": {"layout": "line", "n": 3, "x0": v,
+                                                      "dx": 1.0, "z": -10.0}}),
+    ("site.latitude", lambda v: {"site": {"latitude": v, "longitude": 0.0}}),
+])
+def test_a_value_that_is_no_finite_number_is_refused_naming_its_key(where, table, bad):
+    base = tomllib.loads(FIG2.read_text())
+    with pytest.raises(mission.MissionError) as err:
+        mission.from_table({**base, **table(bad)})
+    text = str(err.value)
+    assert text.startswith(where) and "\n" not in text and len(text) < 200
+
+
+@pytest.mark.parametrize("bad", ["1" + "0" * 400, "nan", "inf", "true", '"3"'],
+                         ids=["int_1e400", "nan", "inf", "true", "text"])
+def test_a_sweep_bound_that_is_no_finite_number_is_one_line(capsys, tmp_path, bad):
+    path = tmp_path / "s.toml"
+    path.write_text(f'base = "{FIG2.as_posix()}"\n[random]\ncount = 2\n'
+                    f'"wave.phi" = {{uniform = [0.0, {bad}]}}\n')
+    code, lines = in_process(capsys, "sweep", path, "--out", tmp_path / "out")
+    assert code == 2
+    one_line(lines, "wave.phi.uniform")
+    assert not (tmp_path / "out").exists()
