@@ -28,6 +28,7 @@ from hypothesis import HealthCheck, Phase, given, seed, settings
 from hypothesis import strategies as st
 
 from orchestrator import cli, limits
+from orchestrator import mission as mission_mod
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 FIG2 = ROOT / "examples" / "fig2_rendezvous.toml"
@@ -59,7 +60,8 @@ def fuzz_settings(ci_examples: int, share: float = 1.0, shrink: bool = True):
 # -- values a hostile user types -----------------------------------------------------------------
 NASTY_FLOATS = [0.0, -0.0, 5e-324, -5e-324, 1e-300, 1e-9, 1e-4, 0.5, 1.0, 100.0, 1e4, 1e7, 1e15,
                 1e308, -1e308, math.inf, -math.inf, math.nan, 2.0 ** 53]
-NASTY_INTS = [0, -1, 1, 2, 3, 2**31, 2**40, -2**63, 2**63 - 1, 10**30, 1000000, 10**7]
+NASTY_INTS = [0, -1, 1, 2, 3, 2**31, 2**40, -2**63, 2**63 - 1, 10**30, 1000000, 10**7,
+              10**400, -10**400]
 scalars = st.one_of(
     st.sampled_from(NASTY_FLOATS), st.floats(allow_nan=True, allow_infinity=True),
     st.floats(min_value=-1e3, max_value=1e3), st.sampled_from(NASTY_INTS),
@@ -69,14 +71,13 @@ values = st.recursive(scalars, lambda inner: st.one_of(
     st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=6), inner, max_size=3)),
     max_leaves=6)
 
-FIELDS = {
-    "wave": ["H", "alpha", "k", "omega", "phi"],
-    "drifter": ["model", "cd_over_m", "model_id"],
-    "controller": ["A", "C", "M", "epsilon"],
-    "simulation": ["step", "stop_time", "record_interval", "tolerance", "reference_substeps",
-                   "reference_control", "coupling", "n_steps", "record_every"],
-    "mission": ["estimate", "surface", "dwell_time", "noise", "seed", "z1", "z2"],
-}
+# every key of every section, read from the mission's own dataclasses (a key added later is fuzzed
+# too), plus properties that once were accepted as keys
+FIELDS = {name: [*cls.__dataclass_fields__] for name, cls in mission_mod._SECTIONS.items()}
+FIELDS["simulation"] += ["n_steps", "record_every"]
+FIELDS["drifter"] += ["model_id"]
+FIELDS["fleet"] = ["layout", "n", "seed", "x0", "dx", "z", "v", "x_range", "z_range"]
+FIELDS["site"] = ["latitude", "longitude", "heading", "start"]
 sections = st.sampled_from([*FIELDS, "blocks", "junk", "drifters", "name"])
 
 
@@ -88,6 +89,9 @@ def missions(draw) -> dict:
         section = draw(sections)
         if section in FIELDS:
             key = draw(st.sampled_from(FIELDS[section] + ["_x", "colour"]))
+            if section in ("fleet", "site") and section not in table and draw(st.booleans()):
+                table[section] = ({"layout": "line", "n": 3, "x0": 0.0, "dx": 2.0, "z": -30.0}
+                                  if section == "fleet" else {"latitude": 36.0, "longitude": -122.0})
             sub = table.setdefault(section, {})
             if isinstance(sub, dict):
                 if draw(st.integers(0, 9)) == 0:
