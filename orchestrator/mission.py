@@ -386,6 +386,9 @@ def _validate(m: Mission) -> None:
     if s.step > period / 4:
         raise MissionError(f"simulation.step: {s.step!r} s does not resolve the wave period "
                            f"2 pi/omega = {period:.4g} s (at most a quarter of it)")
+    if m.link is None and any(role == "link" for role, _ in m.blocks):
+        raise MissionError("blocks.link: the mission has no [link] table (without it the "
+                           "neighbours' signals are wired directly and no link is used)")
     if m.link is not None and m.link.period < s.step * (1 - 1e-9):
         raise MissionError(f"link.period: {m.link.period!r} s is shorter than simulation.step = "
                            f"{s.step!r} s (a link sends at most one message per step)")

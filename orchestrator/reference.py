@@ -217,7 +217,7 @@ class ReferenceStepper:
             xl, vl, al, tl = self._neighbour(ml)
             xr, vr, ar, tr = self._neighbour(mr)
             logic.advance(t, h, x[i], z[i], v[i], a[i], fz[i], xl, xr, heard[i][0], heard[i][1],
-                          (tl, vl, al, tr, vr, ar))
+                          stamps=(tl, vl, al, tr, vr, ar))
         if self.sampled:
             self.held_u = self.commands(t, x, z, v, a, fz)[0]
 

@@ -125,7 +125,7 @@ def test_consensus_over_delayed_lossy_links_is_the_exact_average(n, delay, perio
             b = [autonomy.Broadcast(*m.values[3:]) if m is not None else autonomy.Broadcast()
                  for m in (heard.get((pos, 0)), heard.get((pos, 1)))]
             lg.advance(t, h, 0.0, -50.0, 0.0, 0.0, 0.0, 0.0, 0.0, b[0], b[1],
-                       (link.NOT_SENT, 0.0, 0.0) * 2)
+                       stamps=(link.NOT_SENT, 0.0, 0.0) * 2)
         if all(lg.phase == autonomy.RENDEZVOUS for lg in logics):
             break
     assert all(lg.phase == autonomy.RENDEZVOUS for lg in logics), "consensus never completed"
@@ -226,9 +226,32 @@ def test_a_mission_without_links_wires_none_and_opens_none(fmus):
             assert c.src[0].startswith("link"), c
 
 
-def test_the_link_fmu_meets_its_contract(fmus):
+def test_the_link_fmu_meets_its_contract_and_another_block_does_not(fmus):
     assert contract.check(fmus["link"], system.LINK) == []
     assert contract.check(fmus["controller"], system.CONTROLLER) == []
+    problems = contract.check(fmus["controller"], system.LINK)
+    assert any("variable x_held: missing" in p for p in problems)
+    assert any("variable t_sent: missing" in p for p in problems)
+
+
+def test_a_swapped_in_link_block_is_used_and_a_link_block_needs_links(fmus, tmp_path):
+    """[blocks.link] puts another FMU in the link role (here a copy of ours, with a delay of its
+    own): the run is the one of a mission with that delay, not the mission's own."""
+    import shutil
+
+    theirs = tmp_path / "net.fmu"
+    shutil.copyfile(fmus["link"], theirs)
+    base = {**SHORT, "mission": {**SHORT["mission"], "estimate": False, "surface": False},
+            "simulation": {**SHORT["simulation"], "stop_time": 30.0}}
+    swapped = {**base, "blocks": {"link": {"fmu": str(theirs), "parameters": {"delay": 6.0}}}}
+    slower = {**base, "link": {**base["link"], "delay": 6.0}}
+    runs = [cosim.simulate(mission.from_table(t, base=tmp_path), fmus)
+            for t in (base, swapped, slower)]
+    assert all(r.error is None for r in runs)
+    assert not np.array_equal(runs[0]["u"], runs[1]["u"])
+    assert np.array_equal(runs[1]["u"], runs[2]["u"]) and np.array_equal(runs[1]["x"], runs[2]["x"])
+    with pytest.raises(mission.MissionError, match="blocks.link: the mission has no"):
+        mission.from_table({k: v for k, v in swapped.items() if k != "link"}, base=tmp_path)
 
 
 @pytest.mark.parametrize("key, value, words", [

@@ -61,7 +61,7 @@ class Controller(Slave):
         stamps = ((self.t_sent_left, self.v_left, self.a_left, self.t_sent_right, self.v_right,
                    self.a_right) if self.logic.s.links else None)
         self.logic.advance(t, dt, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.x_right,
-                           self._heard["left"], self._heard["right"], stamps)
+                           self._heard["left"], self._heard["right"], stamps=stamps)
         self.failure = self.logic.failure
 
     def refresh(self):

@@ -161,7 +161,7 @@ class DrifterLogic:
         return control.depth_keeping_command(z, target, fz, s.keep_gain, s.M), 0.0, 0.0
 
     # -- the decisions at the end of a step ----------------------------------------------------
-    def advance(self, t, h, x, z, v, a, fz, xl, xr, left: Broadcast, right: Broadcast,
+    def advance(self, t, h, x, z, v, a, fz, xl, xr, left: Broadcast, right: Broadcast, *,
                 stamps=None) -> None:
         """Take the step's samples (all at t) and the neighbours' broadcasts; decide for t + h.
 
