@@ -165,8 +165,12 @@ class Master:
 
     # -- set-up ----------------------------------------------------------------------------------
     def setup(self, start_time: float, stop_time: float) -> None:
+        # only the roles the system plays (a block for another role, say a link FMU for a
+        # mission without [link], is neither opened nor checked)
+        used = {inst.role for inst in self.system.instances} | set(self.system.external.values())
         for role, block in self.blocks.items():
-            self.images[role] = FMUImage.open(role, block)
+            if role in used:
+                self.images[role] = FMUImage.open(role, block)
         with fmi.folded_sys_path():
             for inst in self.system.instances:
                 image = self.images[inst.role]

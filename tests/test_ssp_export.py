@@ -73,7 +73,8 @@ def test_archive_has_the_ssd_at_its_root_and_the_fmus_under_resources(exported, 
         names = set(zf.namelist())
         assert names == {"SystemStructure.ssd", "resources/wave_field.fmu",
                          "resources/drifter.fmu", "resources/controller.fmu"}
-        for role, path in fmus.items():
+        for role in ("wave_field", "drifter", "controller"):  # no [link]: no link FMU
+            path = fmus[role]
             assert zf.read(f"resources/{role}.fmu") == pathlib.Path(path).read_bytes()
             assert (out / f"{role}.fmu").read_bytes() == pathlib.Path(path).read_bytes()
 
