@@ -24,7 +24,7 @@ from .model.settings import DEPTH_MAX, DEPTH_MIN
 # unit name -> SI base-unit exponents (FMI 2.0 UnitDefinitions)
 UNITS = {
     "m": {"m": 1}, "s": {"s": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
-    "m2/s": {"m": 2, "s": -1}, "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1},
+    "m2/s": {"m": 2, "s": -1}, "m2/s3": {"m": 2, "s": -3}, "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1},
     "rad/m": {"rad": 1, "m": -1}, "1/s": {"s": -1}, "1/m": {"m": -1}, "1": {},
 }
 

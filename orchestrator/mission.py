@@ -101,6 +101,24 @@ class Plan:
 
 
 @dataclass(frozen=True)
+class Sensing:
+    """``[sensors]``: what a drifter measures of itself (docs/sensing.md).  Without the table
+    the controllers know their state exactly (the paper's ideal world)."""
+    position_sigma: float = 0.0  #: error of an acoustic position fix [m]
+    #: one fix per period [s], a Kalman filter between fixes (None: the exact position)
+    position_period: float | None = None
+    depth_sigma: float = 0.0  #: error of the pressure sensor's depth [m]
+    seed: int = 0  #: seed of the fixes' and depths' errors
+    #: how much of the water velocity the filter's wave model may miss, a fraction of the
+    #: flow's scale over a wave period (sets the filter's process noise, docs/sensing.md)
+    model_error: float = 0.01
+
+    @property
+    def active(self) -> bool:
+        return self.position_period is not None or self.depth_sigma > 0.0
+
+
+@dataclass(frozen=True)
 class Start:
     x: float
     z: float
@@ -125,6 +143,7 @@ class Mission:
     controller: Controller = field(default_factory=Controller)
     simulation: Simulation = field(default_factory=Simulation)
     plan: Plan = field(default_factory=Plan)
+    sensors: Sensing = field(default_factory=Sensing)
     drifters: tuple[Start, ...] = ()
     name: str = "mission"
     blocks: tuple[tuple[str, BlockSpec], ...] = ()  #: (role, spec) for swapped-in FMUs
@@ -209,6 +228,17 @@ RANGES: dict[str, Range] = {
                         lo_open=True, hi_open=True),
     "mission.z2": Range(-11000.0, 0.0, "m", "inside the water column (-H, 0), away from z1 and "
                         "its mirror -H - z1", lo_open=True, hi_open=True),
+    "sensors.position_sigma": Range(0.0, 1000.0, "m", "acoustic fix error (long-baseline "
+                                    "navigation: ~0.1-10 m)"),
+    "sensors.position_period": Range(0.0, 86400.0, "s", "one fix per period (acoustic pingers: "
+                                     "every 1-60 s); at least the communication step",
+                                     lo_open=True),
+    "sensors.depth_sigma": Range(0.0, 100.0, "m", "pressure-sensor depth error (~0.01-0.1 % of "
+                                 "full scale: 0.01-1 m)"),
+    "sensors.seed": Range(0, 2**31 - 1, "1", "a 32-bit seed (seed * 100003 + drifter index, "
+                          "wrapped, per controller)"),
+    "sensors.model_error": Range(0.0, 1.0, "1", "fraction of the flow the filter's wave model may "
+                                 "miss"),
     "drifters": Range(2, 4096, "drifters", "a rendezvous needs two; memory and set-up bound "
                       "the fleet"),
     "drifters[i].x": Range(-1e6, 1e6, "m", "start within 1000 km of the origin"),
@@ -252,7 +282,8 @@ def ranges_markdown() -> str:
 
 
 _SECTIONS = {"wave": Wave, "drifter": DrifterModel, "controller": Controller,
-             "simulation": Simulation, "mission": Plan}
+             "simulation": Simulation, "mission": Plan, "sensors": Sensing}
+_OPTIONAL = {"sensors"}  #: sections written out only when they differ from their defaults
 _FIELDS = {"mission": "plan"}  # section name -> Mission field, where they differ
 _TOP_LEVEL = set(_SECTIONS) | {"drifters", "fleet", "name", "blocks", "site", "metadata"}
 _FREE_SECTIONS = ("site", "metadata", "fleet")  #: parsed elsewhere (site.py, fleet.py), overridable too
@@ -388,6 +419,14 @@ def _validate(m: Mission) -> None:
             abs(math.cos(math.pi * p.z1 / w.H) ** 2 - math.cos(math.pi * p.z2 / w.H) ** 2) < 1e-6:
         raise MissionError(f"mission.z2: must differ from z1 (and from its mirror image about "
                            f"mid-depth, -H - z1), got z1 = {p.z1!r}, z2 = {p.z2!r}")
+    sn = m.sensors
+    if sn.position_sigma > 0.0 and sn.position_period is None:
+        raise MissionError(f"sensors.position_sigma: {sn.position_sigma!r} m needs "
+                           f"sensors.position_period (s, one fix per period)")
+    if sn.position_period is not None and sn.position_period < s.step:
+        raise MissionError(f"sensors.position_period: {sn.position_period!r} s is shorter than "
+                           f"the communication step simulation.step = {s.step!r} s (at most one "
+                           f"fix per step)")
     if len(m.drifters) < 2:
         raise MissionError(f"drifters: a rendezvous needs at least 2 drifters ([[drifters]] "
                            f"or [fleet]; `drifters guide mission`), "
@@ -570,6 +609,8 @@ def to_table(mission: Mission) -> dict:
     table = {"name": mission.name}
     for section in _SECTIONS:
         obj = getattr(mission, _FIELDS.get(section, section))
+        if section in _OPTIONAL and obj == _SECTIONS[section]():
+            continue
         table[section] = {f: getattr(obj, f) for f in obj.__dataclass_fields__
                           if getattr(obj, f) is not None}  # None: "not set" (TOML has no null)
     table["drifters"] = [{"x": d.x, "z": d.z, "v": d.v} for d in mission.drifters]
@@ -599,6 +640,8 @@ def to_toml(mission: Mission) -> str:
     table = to_table(mission)
     lines = [f"name = {_toml_value(table['name'])}"]
     for section in _SECTIONS:
+        if section not in table:
+            continue
         lines += ["", f"[{section}]"] + [f"{k} = {_toml_value(v)}"
                                         for k, v in table[section].items()]
     for section in _FREE_SECTIONS:

@@ -81,7 +81,28 @@ def controller_settings(mission: Mission, position: int, index: int) -> Settings
                     estimate=plan.estimate, surface=plan.surface, alpha=w.alpha, k=w.k,
                     omega=w.omega, phi=w.phi, z1=plan.z1, z2=plan.z2, noise=plan.noise,
                     seed=(plan.seed * 100003 + index) % (SEED_MAX + 1),
-                    scales=tuple(scales[name] for name in sensors.SIGNALS))
+                    scales=tuple(scales[name] for name in sensors.SIGNALS),
+                    **sensing_settings(mission, index))
+
+
+def sensing_settings(mission: Mission, index: int) -> dict:
+    """The controller's [sensors] settings (none without the table: the exact state, as before).
+
+    The filter's process noise is sized by the site's wave (docs/sensing.md): without a model
+    the velocity walk has intensity q_free = a_s U (U = alpha pi/H the flow's scale, a_s = omega U
+    its rate's: a velocity of size U decorrelating over 1/omega); with one, q_model =
+    model_error^2 q_free."""
+    sn = mission.sensors
+    if not sn.active:
+        return {}
+    w = mission.wave
+    scales = sensors.signal_scales(w.H, w.alpha, w.k, w.omega)
+    q_free = scales["v"] * scales["a"]
+    return dict(position_sigma=sn.position_sigma, position_period=sn.position_period or 0.0,
+                depth_sigma=sn.depth_sigma,
+                sensors_seed=(sn.seed * 100003 + index) % (SEED_MAX + 1),
+                x_start=mission.drifters[index].x,
+                nav_q_free=q_free, nav_q_model=sn.model_error ** 2 * q_free)
 
 
 def engine_parameters(dm) -> dict:

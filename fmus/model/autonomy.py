@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-from . import consensus, control, sensors, vehicle
+from . import consensus, control, navigation, sensors, vehicle
 from .estimation import estimator
 from .settings import Settings
 
@@ -101,11 +101,20 @@ class DrifterLogic:
             self.params = tuple(s.wave)
             self._publish_estimate()
         self.broadcast.phase = self.phase
+        self.nav = None  # [sensors]: the own position from fixes and a filter, a noisy depth
+        if s.position_period > 0.0 or s.depth_sigma > 0.0:
+            self.nav = navigation.Navigation(
+                s.model, s.cd_over_m, s.H, s.position_sigma, s.position_period, s.depth_sigma,
+                s.sensors_seed, s.nav_q_free, s.nav_q_model,
+                v_sigma=s.scales[sensors.SIGNALS.index("v")], wave=self.params,
+                x_start=s.x_start)
 
     # -- the vertical command at time t (pure) -------------------------------------------------
     def command(self, t, x, z, v, a, fz, xl, vl, al, xr, vr, ar):
         """(u, w, e) at t: u is the vertical speed through the water, never more than the
         vehicle's u_max (Settings.M is already capped by it)."""
+        if self.nav is not None:  # the controller acts on what its sensors give
+            x, z, v, a = self.nav.sensed(t, x, z, v, a)
         u, w, e = self._command(t, x, z, v, a, fz, xl, vl, al, xr, vr, ar)
         if self.s.u_max is not None:
             u = vehicle.engine_command(u, self.s.u_max)
@@ -132,6 +141,9 @@ class DrifterLogic:
     def advance(self, t, h, x, z, v, a, fz, xl, xr, left: Broadcast, right: Broadcast) -> None:
         """Take the step's samples (all at t) and the neighbours' broadcasts; decide for t + h."""
         s, b = self.s, self.broadcast
+        true_x, true_z = x, z
+        if self.nav is not None:  # decisions on the sensed state too
+            x, z, v, a = self.nav.sensed(t, x, z, v, a)
         b.count_L = left.count_L + 1.0 if s.has_left else 0.0
         b.count_R = right.count_R + 1.0 if s.has_right else 0.0
         n = int(round(b.count_L + b.count_R)) + 1
@@ -143,9 +155,11 @@ class DrifterLogic:
             self._consensus(t, left, right)
         elif self.phase == RENDEZVOUS:
             self._rendezvous(t, h, n, x, xl, xr, left, right)
-        elif self.phase == SURFACE and z >= 0.0:
+        elif self.phase == SURFACE and true_z >= 0.0:  # at sea: the antenna's GPS fix says so
             self._enter(DONE, t)
         b.phase = self.phase
+        if self.nav is not None:  # the fix due at t, the prediction to t + h with the wave known
+            self.nav.advance(t, h, true_x, true_z, self.params)
 
     def _enter(self, phase: int, t: float) -> None:
         self.phase_end[self.phase] = t

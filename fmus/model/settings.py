@@ -45,6 +45,17 @@ class Settings:
     #: the vehicle's largest vertical speed through the water [m/s]; every command is clipped to
     #: it (None: no limit; FMU encoding vehicle.NO_LIMIT = 0)
     u_max: float | None = None
+    #: own sensing ([sensors], docs/sensing.md): an acoustic fix of x every position_period s
+    #: with error position_sigma [m] and the Kalman filter between fixes (position_period 0: the
+    #: exact position, no filter); the depth read with error depth_sigma [m]
+    position_sigma: float = 0.0
+    position_period: float = 0.0
+    depth_sigma: float = 0.0
+    sensors_seed: int = 0  #: seed of the fixes' and depths' errors
+    x_start: float = 0.0  #: where the drifter was deployed [m]: the filter's first fix, +- sigma
+    #: intensity of the filter's velocity random walk [m^2/s^3] without / with a wave model
+    nav_q_free: float = 0.0
+    nav_q_model: float = 0.0
     keep_gain: float = 0.5  #: depth keeping: dz/dt = -keep_gain (z - z_target) [1/s] (not a parameter)
 
     @property
@@ -130,6 +141,20 @@ PARAMETERS = (
     Parameter("seed", "integer", None, "seed of the simulated sensor noise", 0, SEED_MAX),
     Parameter("u_max", "real", "m/s", "the vehicle's largest vertical speed through the water "
               "(0: no limit); every command is clipped to it", 0.0),
+    Parameter("position_sigma", "real", "m", "error (standard deviation) of the acoustic fix of "
+              "the own horizontal position", 0.0, 1e4),
+    Parameter("position_period", "real", "s", "one position fix per period, a Kalman filter "
+              "between fixes (0: the exact position, no filter)", 0.0, 1e7),
+    Parameter("depth_sigma", "real", "m", "error (standard deviation) of the measured depth",
+              0.0, 1e3),
+    Parameter("sensors_seed", "integer", None, "seed of the position fixes' and depths' errors",
+              0, SEED_MAX),
+    Parameter("x_start", "real", "m", "deployment position: the navigation filter's first fix "
+              "(with its error position_sigma)"),
+    Parameter("nav_q_free", "real", "m2/s3", "the filter's velocity random walk intensity "
+              "before the wave is known (constant-velocity model)", 0.0),
+    Parameter("nav_q_model", "real", "m2/s3", "the filter's random walk intensity of the water "
+              "velocity the wave model does not explain", 0.0),
     *(Parameter(f"scale_{name}", "real", unit,
                 f"scale of the {name} signal for the noise model (docs/estimation.md)", 0.0)
       for name, unit in zip(SENSED, ("m", "m", "m/s", "m/s", "m/s2"))),
