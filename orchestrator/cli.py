@@ -223,8 +223,9 @@ class _Run:
         else:
             sink = CSVSink(self.out / "trajectories.csv", len(self.mission.drifters))
         self.path = sink.path
-        return Recorder(self.mission, self.source, [sink], keep=PLOT_BUDGET_BYTES,
-                        on_start=self._start, on_flush=self._progress)
+        self._recorder = Recorder(self.mission, self.source, [sink], keep=PLOT_BUDGET_BYTES,
+                                  on_start=self._start, on_flush=self._progress)
+        return self._recorder
 
     def _status(self, records: int = 0, t_end=None) -> dict:
         import datetime as dt
@@ -265,10 +266,25 @@ class _Run:
             pass  # the records matter more; a full disk is reported by the sink
 
     def close(self, failed: BaseException | None) -> None:
-        """Unlock; a run refused (or interrupted) before it started leaves no folder it made."""
+        """Unlock; a run refused (or interrupted) before it started leaves no folder it made; one
+        that started and then broke off (a full disk, an internal error) says so in its summary."""
         if failed is not None and not self.started:
             self.dir.abandon()
+        elif failed is not None:
+            self._final(failed)
         self.dir.release()
+
+    def _final(self, failed: BaseException) -> None:
+        from .observers import writers
+
+        rec = getattr(self, "_recorder", None)
+        status = self._status(rec.rows, rec.last_t) if rec is not None else self._status()
+        status.update(running=False, error=_one_line(_classify(failed)[1]),
+                      interrupted=isinstance(failed, KeyboardInterrupt))
+        try:
+            writers.write_summary(status, self.out / "summary.json")
+        except OSError:
+            pass  # not even a summary fits: the error line says why
 
 
 @contextlib.contextmanager

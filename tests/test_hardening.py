@@ -478,17 +478,21 @@ def small_disk(tmp_path):
     subprocess.run(["umount", "-l", str(mount)], capture_output=True)
 
 
-@pytest.mark.parametrize("fmt", ["csv", "netcdf"])
+@pytest.mark.parametrize("command, fmt", [("run", "csv"), ("run", "netcdf"), ("reference", "csv")])
 def test_a_full_disk_is_one_line_naming_the_file_and_the_records_stay_readable(small_disk, fmus,
-                                                                              fmt):
+                                                                              command, fmt):
     out = small_disk / "out"
     fmu_dir = pathlib.Path(fmus["drifter"]).parent
-    res = drifters("run", FIG2, "--out", out, "--fmu-dir", fmu_dir, "--format", fmt,
+    where = ["--fmu-dir", fmu_dir] if command == "run" else []
+    res = drifters(command, FIG2, "--out", out, *where, "--format", fmt,
                    "--allow-long", "--set", "simulation.stop_time=20000", "--set",
                    "simulation.record_interval=0.1", timeout=600)
     name = "trajectories.csv" if fmt == "csv" else "trajectories.nc"
     assert res.returncode == 1, res.stderr
     one_line(res.stderr.strip().splitlines(), name, "space")
+    summary = json.loads((out / "summary.json").read_text())  # the final word, not "running"
+    assert summary["running"] is False and summary["completed"] is False
+    assert name in summary["error"] and "space" in summary["error"] and summary["records"] > 1000
     if fmt == "csv":
         table = _csv_rows(out / name)
     else:
