@@ -45,8 +45,8 @@ bench: fmus
 	$(BIN)/python benchmarks/shard_cost.py
 
 hosts: fmus  # exit sweeps in every host, ours vs pythonfmu's binary (docs/hosts.md; ~30 min)
-	$(BIN)/python tests/host_exits.py --runs 24 c fmpy fmpy-ssp ecospy nonumpy
-	$(BIN)/python tests/host_exits.py --runs 24 --wheel-binary c fmpy fmpy-ssp ecospy nonumpy
+	$(BIN)/python tests/host_exits.py --runs 24 c fmpy fmpy-ssp ecospy ecos nonumpy
+	$(BIN)/python tests/host_exits.py --runs 24 --wheel-binary c fmpy fmpy-ssp ecospy ecos nonumpy
 	$(BIN)/python tests/host_exits.py --runs 12 master
 
 readmes: setup  # fmus/<block>/README.md, docs/mission_ranges.md (tests check they are current)

@@ -11,7 +11,9 @@ Used by tests/test_host_exits.py (a few lengths each) and as a script for the fu
 
 HOST: c (tests/foreign/c_host.c without its work-around), fmpy (simulate_fmu of one block),
 fmpy-ssp (fmpy.ssp of the exported Fig. 2 SSP), ecospy (ecos on that SSP, venv prefix length
-sweep), master (`drifters run`), nonumpy (instantiation in a Python without numpy).
+sweep), ecos (the `ecos simulate` command line of the ecospy wheel on that SSP, a C++ host: the
+embedded-interpreter environment, working folder length sweep), master (`drifters run`), nonumpy
+(instantiation in a Python without numpy).
 """
 from __future__ import annotations
 
@@ -130,6 +132,31 @@ def run_ecospy(ssp: Path, work: Path, length: int, stop_time: float = 20.0):
         """, python=python, env=_padded_tmp(work, length))
 
 
+def ecos_executable() -> Path:
+    import importlib.util
+
+    spec = importlib.util.find_spec("ecospy")
+    if spec is None or not spec.origin:
+        raise SystemExit("ecos: ecospy is not installed (pip install -e '.[test]')")
+    exe = Path(spec.origin).parent / "binaries" / "ecos"
+    exe.chmod(exe.stat().st_mode | 0o111)  # the wheel ships it without the execute bit
+    return exe
+
+
+def run_ecos_cli(ssp: Path, work: Path, length: int, stop_time: float = 20.0):
+    """``ecos simulate`` (C++, no Python of its own) on the SSP, from a working folder of
+    ``length`` characters; libpython preloaded as docs/hosts.md says a non-Python host needs."""
+    cwd = Path(work) / ("e" * max(1, length))
+    cwd.mkdir(parents=True, exist_ok=True)
+    lib = libpython()
+    env = embedded_env(LD_LIBRARY_PATH=str(VENV_PYTHON.parent.parent / "lib"),
+                       **({"LD_PRELOAD": str(lib)} if lib else {}))
+    return subprocess.run([str(ecos_executable()), "simulate", "--path", str(ssp), "--stepSize",
+                           "0.1", "--stopTime", str(stop_time), "--parameterSet", "mission",
+                           "--noParallel", "-l", "warn"], capture_output=True, text=True,
+                          env=env, timeout=300, cwd=cwd)
+
+
 def run_master(mission: Path, work: Path, length: int):
     out = Path(work) / ("r" * length)
     drifters = VENV_PYTHON.parent / "drifters"
@@ -221,7 +248,7 @@ def with_binary(path: Path, lib: Path, dest: Path) -> Path:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("hosts", nargs="+",
-                        choices=["c", "fmpy", "fmpy-ssp", "ecospy", "master", "nonumpy"])
+                        choices=["c", "fmpy", "fmpy-ssp", "ecospy", "ecos", "master", "nonumpy"])
     parser.add_argument("--runs", type=int, default=24, help="path lengths per host")
     parser.add_argument("--wheel-binary", action="store_true",
                         help="measure pythonfmu's own binary (copies of the FMUs carrying it)")
@@ -229,7 +256,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="host_exits_") as tmp:
         work = Path(tmp)
         fmus = ROOT / "build" / "fmus"
-        ssp = export_fig2(work) if {"fmpy-ssp", "ecospy"} & set(args.hosts) else None
+        ssp = export_fig2(work) if {"fmpy-ssp", "ecospy", "ecos"} & set(args.hosts) else None
         if args.wheel_binary:
             (work / "fmus").mkdir()
             for f in fmus.glob("*.fmu"):
@@ -251,6 +278,8 @@ def main(argv=None) -> int:
                     run = run_fmpy_ssp(ssp, work, 1 + n)
                 elif host == "ecospy":
                     run = run_ecospy(ssp, work, len(str(work)) + 2 + n)
+                elif host == "ecos":
+                    run = run_ecos_cli(ssp, work, 1 + n)
                 elif host == "master":
                     if args.wheel_binary:
                         raise SystemExit("master: --wheel-binary not supported (it rebuilds)")

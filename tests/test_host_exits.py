@@ -115,3 +115,34 @@ def test_fmpy_simulate_of_a_block_exits_cleanly_at_several_tmpdir_lengths(fmus, 
         if run.returncode != 0:
             bad[n] = (host_exits.outcome(run), run.stderr[-300:])
     assert not bad
+
+
+def _ecos_or_skip():
+    try:
+        from orchestrator import ssp_tools
+
+        ssp_tools.load_ecospy()
+        return host_exits.ecos_executable()
+    except (ImportError, SystemExit, OSError, Exception) as exc:  # noqa: BLE001 - the reason
+        pytest.skip(f"the ecos command line is not usable here: {exc}")
+
+
+@needs_toolchain
+@needs_libpython
+def test_the_ecos_command_line_runs_our_ssp_and_exits_cleanly(fmus, tmp_path):
+    """``ecos simulate`` is a C++ host with no Python of its own: with the environment
+    docs/hosts.md gives, it runs the exported rendezvous and writes every step's values."""
+    _ecos_or_skip()
+    subprocess.run([sys.executable, "-m", "orchestrator.cli", "export",
+                    str(host_exits.ROOT / "examples" / "fig2_rendezvous.toml"), str(tmp_path),
+                    "--fmu-dir", str(Path(fmus["drifter"]).parent)], check=True,
+                   capture_output=True, cwd=host_exits.ROOT)
+    ssp = tmp_path / "fig2_rendezvous.ssp"
+    bad = {}
+    for n in (1, 17, 33):
+        run = host_exits.run_ecos_cli(ssp, tmp_path, n, stop_time=5.0)
+        if run.returncode != 0:
+            bad[n] = (host_exits.outcome(run), run.stderr[-300:])
+    assert not bad
+    rows = (tmp_path / ("e" * 33) / "fig2_rendezvous.csv").read_text().splitlines()
+    assert len(rows) > 50  # 5 s at 0.1 s: the run stepped, it did not just start and stop
