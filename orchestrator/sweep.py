@@ -57,7 +57,7 @@ def _worst(summary: dict, keys) -> float | None:
     values = [e[k] for e in summary.get("estimates") or [] if e for k in keys]
     return max(values) if values and summary.get("phase_end_s", {}).get("estimate") else None
 MAIN_METRIC = "t_rendezvous_s"
-DISTRIBUTIONS = ("uniform", "normal")
+DISTRIBUTIONS = ("uniform", "normal", "integers")  #: integers = [lo, hi]: seeds, counts (hi excluded)
 
 
 class SweepError(MissionError):
@@ -102,8 +102,8 @@ def _number(where: str, value) -> float:
 
 def _distribution(where: str, spec) -> tuple[str, float, float]:
     if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in DISTRIBUTIONS:
-        raise SweepError(f"{where}: expected {{uniform = [lo, hi]}} or {{normal = [mu, sigma]}}, "
-                         f"got {spec!r}")
+        raise SweepError(f"{where}: expected {{uniform = [lo, hi]}}, {{normal = [mu, sigma]}} or "
+                         f"{{integers = [lo, hi]}}, got {show(spec)}")
     (kind, args), = spec.items()
     if not isinstance(args, list) or len(args) != 2:
         raise SweepError(f"{where}: {kind} needs two numbers, got {args!r}")
@@ -115,7 +115,16 @@ def _distribution(where: str, spec) -> tuple[str, float, float]:
         raise SweepError(f"{where}: uniform needs lo < hi, got [{a:g}, {b:g}]")
     if kind == "normal" and not b > 0:
         raise SweepError(f"{where}: normal needs sigma > 0, got {b:g}")
+    if kind == "integers" and not (a == int(a) and b == int(b) and a < b):
+        raise SweepError(f"{where}: integers needs whole numbers lo < hi (hi excluded), "
+                         f"got [{a:g}, {b:g}]")
     return kind, a, b
+
+
+def _draw(rng, kind: str, a: float, b: float):
+    if kind == "integers":  # a TOML integer (seeds are integer keys)
+        return int(rng.integers(int(a), int(b)))
+    return float(getattr(rng, kind)(a, b))
 
 
 def _base(path: Path, table: dict) -> tuple[dict, str]:
@@ -200,7 +209,7 @@ def load(path: str | Path, allow_long: bool = False) -> Sweep:
     except MissionError as exc:
         raise SweepError(str(exc)) from None
     rng = np.random.default_rng(seed)
-    draws = [{key: float(getattr(rng, kind)(a, b)) for key, (kind, a, b) in draws_spec.items()}
+    draws = [{key: _draw(rng, kind, a, b) for key, (kind, a, b) in draws_spec.items()}
              for _ in range(count or 1)] if draws_spec else [{}]
     keys = [*grid, *draws_spec]
     points = []

@@ -164,6 +164,9 @@ def test_bad_grids_get_one_line_and_exit_2(tmp_path, grid, key):
     ("count = -3", "random.count"),
     ('count = 2\n"wave.phi" = {triangle = [0, 1]}', "random.wave.phi"),
     ('count = 2\n"wave.phi" = {uniform = [1, 0]}', "lo < hi"),
+    ('count = 2\n"mission.seed" = {integers = [0.5, 10]}', "whole numbers"),
+    ('count = 2\n"mission.seed" = {integers = [5, 5]}', "lo < hi"),
+    ('count = 50\n"mission.seed" = {integers = [-5, 3]}', "mission.seed"),  # seeds are >= 0
 ])
 def test_bad_draws_get_one_line_and_exit_2(tmp_path, random, key):
     path = tmp_path / "bad.toml"
@@ -171,6 +174,20 @@ def test_bad_draws_get_one_line_and_exit_2(tmp_path, random, key):
     res = drifters("sweep", path, "--out", tmp_path / "out")
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
     assert key in res.stderr
+
+
+def test_integer_draws_are_integers_in_range_and_seed_the_missions(tmp_path):
+    """Monte Carlo over seeds: {integers = [lo, hi]} draws whole numbers (hi excluded) that an
+    integer key such as mission.seed accepts; the same sweep seed draws the same ones."""
+    path = tmp_path / "seeds.toml"
+    path.write_text(f'base = "{FIG2.as_posix()}"\n[random]\ncount = 40\nseed = 7\n'
+                    '"mission.seed" = {integers = [3, 9]}\n"wave.phi" = {uniform = [0, 1]}\n')
+    plan = sweep.load(path)
+    seeds = [p.params["mission.seed"] for p in plan.points]
+    assert all(type(s) is int and 3 <= s < 9 for s in seeds)
+    assert set(seeds) == set(range(3, 9))  # 40 draws of 6 values: every one (p ~ 1 - 4e-3)
+    assert [m.plan.seed for m in sweep.missions(plan)] == seeds
+    assert [p.params for p in sweep.load(path).points] == [p.params for p in plan.points]
 
 
 def test_missing_base_and_nothing_to_sweep(tmp_path):
