@@ -7,6 +7,7 @@ stop, files that pandas/xarray read and a summary.json that says how far the run
 from __future__ import annotations
 
 import json
+import math
 import os
 import pathlib
 import re
@@ -14,6 +15,7 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 import zipfile
 
 import pytest
@@ -476,17 +478,21 @@ def small_disk(tmp_path):
     subprocess.run(["umount", "-l", str(mount)], capture_output=True)
 
 
-@pytest.mark.parametrize("fmt", ["csv", "netcdf"])
+@pytest.mark.parametrize("command, fmt", [("run", "csv"), ("run", "netcdf"), ("reference", "csv")])
 def test_a_full_disk_is_one_line_naming_the_file_and_the_records_stay_readable(small_disk, fmus,
-                                                                              fmt):
+                                                                              command, fmt):
     out = small_disk / "out"
     fmu_dir = pathlib.Path(fmus["drifter"]).parent
-    res = drifters("run", FIG2, "--out", out, "--fmu-dir", fmu_dir, "--format", fmt,
+    where = ["--fmu-dir", fmu_dir] if command == "run" else []
+    res = drifters(command, FIG2, "--out", out, *where, "--format", fmt,
                    "--allow-long", "--set", "simulation.stop_time=20000", "--set",
                    "simulation.record_interval=0.1", timeout=600)
     name = "trajectories.csv" if fmt == "csv" else "trajectories.nc"
     assert res.returncode == 1, res.stderr
     one_line(res.stderr.strip().splitlines(), name, "space")
+    summary = json.loads((out / "summary.json").read_text())  # the final word, not "running"
+    assert summary["running"] is False and summary["completed"] is False
+    assert name in summary["error"] and "space" in summary["error"] and summary["records"] > 1000
     if fmt == "csv":
         table = _csv_rows(out / name)
     else:
@@ -495,3 +501,38 @@ def test_a_full_disk_is_one_line_naming_the_file_and_the_records_stay_readable(s
         with xr.open_dataset(out / name) as ds:
             table = ds["x"].values.T
     assert len(table) > 1000
+
+
+# one number a user typed, in every table that takes numbers (orchestrator/values.py): a TOML
+# integer too large for a float (1e400 as digits) used to escape [fleet], [site] and sweeps as an
+# OverflowError traceback
+NOT_NUMBERS = [10 ** 400, -(10 ** 400), math.nan, math.inf, True, "3", [1.0]]
+
+
+@pytest.mark.parametrize("bad", NOT_NUMBERS,
+                         ids=["int_1e400", "int_-1e400", "nan", "inf", "true", "text", "list"])
+@pytest.mark.parametrize("where, table", [
+    ("wave.alpha", lambda v: {"wave": {"alpha": v}}),
+    ("drifters[0].x", lambda v: {"drifters": [{"x": v, "z": -10.0}]}),
+    ("fleet.x0", lambda v: {"drifters": [], "fleet": {"layout": "line", "n": 3, "x0": v,
+                                                      "dx": 1.0, "z": -10.0}}),
+    ("site.latitude", lambda v: {"site": {"latitude": v, "longitude": 0.0}}),
+])
+def test_a_value_that_is_no_finite_number_is_refused_naming_its_key(where, table, bad):
+    base = tomllib.loads(FIG2.read_text())
+    with pytest.raises(mission.MissionError) as err:
+        mission.from_table({**base, **table(bad)})
+    text = str(err.value)
+    assert text.startswith(where) and "\n" not in text and len(text) < 200
+
+
+@pytest.mark.parametrize("bad", ["1" + "0" * 400, "nan", "inf", "true", '"3"'],
+                         ids=["int_1e400", "nan", "inf", "true", "text"])
+def test_a_sweep_bound_that_is_no_finite_number_is_one_line(capsys, tmp_path, bad):
+    path = tmp_path / "s.toml"
+    path.write_text(f'base = "{FIG2.as_posix()}"\n[random]\ncount = 2\n'
+                    f'"wave.phi" = {{uniform = [0.0, {bad}]}}\n')
+    code, lines = in_process(capsys, "sweep", path, "--out", tmp_path / "out")
+    assert code == 2
+    one_line(lines, "wave.phi.uniform")
+    assert not (tmp_path / "out").exists()
