@@ -161,13 +161,21 @@ class PositionFilter:
         m[n, n + 1] = 1.0
         e = expm(m * h)
         phi, step, depth = e[:n, :n], e[:n, n + 1], e[:n, n + 2]
-        # Van Loan: the covariance the velocity walk adds over the step
+        # Van Loan: the covariance the velocity walk adds over the step.  Its block exp(-A h)
+        # grows as e^(c h): for a stiff drag (c h > 1) take it over h / 2^j and double j times,
+        # Q(2 r) = Phi(r) Q(r) Phi(r)^T + Q(r), Phi(2 r) = Phi(r)^2
         q = self.q_free if self.wave is None else self.q_model
+        norm = float(np.max(np.sum(np.abs(a), axis=1))) * h
+        j = max(0, int(math.ceil(math.log2(norm)))) if norm > 1.0 else 0
         vl = np.zeros((2 * n, 2 * n))
         vl[:n, :n], vl[n:, n:] = -a, a.T
         vl[n - 1, 2 * n - 1] = q
-        ev = expm(vl * h)
-        walk = ev[n:, n:].T @ ev[:n, n:]
+        ev = expm(vl * (h / 2.0 ** j))
+        trans = ev[n:, n:].T
+        walk = trans @ ev[:n, n:]
+        for _ in range(j):
+            walk = trans @ walk @ trans.T + walk
+            trans = trans @ trans
         self.s = self.s + step
         P = phi @ self.P @ phi.T + 0.5 * (walk + walk.T) + self.depth_var * np.outer(depth, depth)
         self.P = 0.5 * (P + P.T)
