@@ -44,7 +44,8 @@ def test_a_held_message_is_never_early_never_older_than_it_must_be_and_never_goe
                     assert link.draws(seed, 3, k)[0] < loss
             continue
         age = t - m.t_sent
-        assert age >= delay - 1e-9  # never before its delay
+        # never before its delay (to the link's rounding of times on the grid: 1e-9 relative)
+        assert age >= delay - 1e-9 * max(1.0, t)
         assert m.t_sent >= last  # hold-last: what is held never gets older
         last = m.t_sent
         assert m.values == (m.t_sent ** 2, 2 * m.t_sent, 2.0)  # the sender's signals at t_sent
