@@ -157,13 +157,13 @@ def test_over_links_a_neighbour_not_heard_from_does_not_count_and_a_stale_one_is
 
 # -- missions ------------------------------------------------------------------------------
 
-# a shortened Fig. 2 set-up (its wave, gains and step; three drifters, so the middle one hears
-# both sides; 20 s dwell): over acoustic links with a 2 s delay, one message every 4 s per
+# a shortened Fig. 2 set-up (its wave, gains, step and tolerance; three drifters, so the middle
+# one hears both sides; 20 s dwell): over acoustic links with a 2 s delay, one message every 4 s per
 # neighbour (acoustic modems send one every few seconds), 20 % of them lost, ranges to 0.1 m
 SHORT = {"name": "short_links", "wave": {"H": 100.0, "alpha": 10.0, "phi": 0.3},
          "controller": {"A": 0.3, "C": 0.2, "M": 10.0},
          "mission": {"estimate": True, "surface": True, "dwell_time": 20.0},
-         "simulation": {"step": 0.1, "stop_time": 700.0, "tolerance": 0.2},
+         "simulation": {"step": 0.1, "stop_time": 700.0, "tolerance": 0.05},
          "drifters": [{"x": 0.0, "z": -20.0}, {"x": 6.0, "z": -70.0}, {"x": 14.0, "z": -40.0}],
          "link": {"delay": 2.0, "period": 4.0, "loss": 0.2, "seed": 1, "range_sigma": 0.1}}
 

@@ -28,6 +28,7 @@ protocol still completes (monotone flags, consistent snapshots, exact sums): doc
 """
 from __future__ import annotations
 
+import collections
 from dataclasses import dataclass, fields
 
 from . import consensus, control, link, navigation, sensors, vehicle
@@ -98,6 +99,7 @@ class DrifterLogic:
         self.estimator = None
         self.met_since = None
         self.ready = False  # over links: latched once reached
+        self.track = collections.deque()  # over links: own (t, x) back to the oldest held message
         self.z_hold = None
         self.sensors = sensors.Sensors(s.noise, s.seed, dict(zip(sensors.SIGNALS, s.scales)))
         if s.estimate:
@@ -190,12 +192,32 @@ class DrifterLogic:
         elif self.phase == CONSENSUS:
             self._consensus(t, left, right)
         elif self.phase == RENDEZVOUS:
+            if s.links:
+                self.track.append((t, x))
             self._rendezvous(t, h, n, x, xl, xr, left, right, stamps)
         elif self.phase == SURFACE and true_z >= 0.0:  # at sea: the antenna's GPS fix says so
             self._enter(DONE, t)
         b.phase = self.phase
         if self.nav is not None:  # the fix due at t, the prediction to t + h with the wave known
             self.nav.advance(t, h, true_x, true_z, self.params)
+
+    def _gap_at(self, t, x, xj, vj, aj, t_sent, present):
+        """(|x_j - x_i|, heard) over links: like with like, the neighbour's position at its send
+        time against the own position then (kept in ``track``), so the meeting test carries no
+        prediction error; carried forward to t only where the own past is not kept."""
+        if not present:
+            return 0.0, 1.0
+        tol = link.EPS * max(1.0, abs(t_sent))
+        for ts, xs in self.track:
+            if abs(ts - t_sent) <= tol:
+                return abs(xs - xj), 1.0
+        xj, _, _, heard = self.heard(t, xj, vj, aj, t_sent, present)
+        return abs(x - xj), heard
+
+    def _prune(self, oldest: float) -> None:
+        track = self.track
+        while track and track[0][0] < oldest - link.EPS * max(1.0, abs(oldest)):
+            track.popleft()
 
     def _enter(self, phase: int, t: float) -> None:
         self.phase_end[self.phase] = t
@@ -241,14 +263,16 @@ class DrifterLogic:
         s, b = self.s, self.broadcast
         if not s.surface:
             return
-        if s.links:  # the held positions brought to t; a side not heard from is not met
+        if s.links:  # a side not heard from is not met
             tl, vl, al, tr, vr, ar = stamps if stamps is not None else (link.NOT_SENT, 0.0, 0.0) * 2
-            xl, _, _, hl = self.heard(t, xl, vl, al, tl, s.has_left)
-            xr, _, _, hr = self.heard(t, xr, vr, ar, tr, s.has_right)
+            gl, hl = self._gap_at(t, x, xl, vl, al, tl, s.has_left)
+            gr, hr = self._gap_at(t, x, xr, vr, ar, tr, s.has_right)
             unheard = (s.has_left and not hl) or (s.has_right and not hr)
+            gap = max(gl, gr)
+            self._prune(min(tl if s.has_left else t, tr if s.has_right else t))
         else:
             unheard = False
-        gap = max(abs(x - xl) if s.has_left else 0.0, abs(x - xr) if s.has_right else 0.0)
+            gap = max(abs(x - xl) if s.has_left else 0.0, abs(x - xr) if s.has_right else 0.0)
         # the spread is at most the sum of the N - 1 gaps along the line: gaps below
         # tolerance / (N - 1) everywhere guarantee the fleet's spread is below the tolerance
         if gap < s.tolerance / max(1, n - 1) and not unheard:

@@ -23,7 +23,7 @@ import struct
 from dataclasses import dataclass
 
 NOT_SENT = -1e300  #: ``t_sent`` before the first message arrived (no message held yet)
-_EPS = 1e-9  #: relative tolerance on times (slots and arrivals on the communication grid)
+EPS = _EPS = 1e-9  #: relative tolerance on times (slots and arrivals on the communication grid)
 _TO_UNIT = 2.0 ** -53
 
 
