@@ -17,6 +17,7 @@ lost, delayed and measured (the range errors are the same draws).
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 
@@ -28,6 +29,10 @@ from .observers.recorder import Recorder
 from .results import Results
 from .lockstep import lockstep
 from .run import drive
+
+
+_BROADCAST_VALUES = operator.attrgetter(*autonomy.BROADCAST)  # a Broadcast's fields, in order
+_NOTHING_HEARD = autonomy.Broadcast()  # what a controller holds before a message arrives (read only)
 
 
 class ReferenceStepper:
@@ -67,6 +72,7 @@ class ReferenceStepper:
              for side, npos in (("left", pos - 1), ("right", pos + 1))]
             for pos, i in enumerate(mission.order)]
         self.held = self.sent = None  # per position and side: the held message, what was sent
+        self._heard_cache = {}  # held message -> the Broadcast it carries
 
     # -- the run driver's stepper interface --------------------------------------------------
     def setup(self) -> None:
@@ -123,7 +129,7 @@ class ReferenceStepper:
         links see them in the co-simulation: decided one step before)."""
         v, a = self.sensed[0].tolist(), self.sensed[1].tolist()
         x = self.x.tolist()
-        said = [tuple(getattr(lg.broadcast, f) for f in autonomy.BROADCAST) for lg in self.logic]
+        said = [_BROADCAST_VALUES(lg.broadcast) for lg in self.logic]
         self.sent = [[None, None] for _ in range(self.n)]
         self.held = [[None, None] for _ in range(self.n)]
         for pos, pair in enumerate(self.links):
@@ -132,6 +138,17 @@ class ReferenceStepper:
                     values = (x[j], v[j], a[j], *said[j])
                     self.sent[pos][k] = values
                     self.held[pos][k] = lk.outputs(t, values, x[j], x[pos])
+
+    def _broadcast(self, msg):
+        """The broadcast a held message carries (one object per message, made once)."""
+        if msg is None:
+            return _NOTHING_HEARD
+        cache = self._heard_cache
+        if msg not in cache:
+            if len(cache) > 4 * self.n + 16:  # only the messages held now are needed
+                cache.clear()
+            cache[msg] = autonomy.Broadcast(*msg.values[3:])
+        return cache[msg]
 
     @staticmethod
     def _neighbour(msg):
@@ -205,8 +222,7 @@ class ReferenceStepper:
 
     def _linked_decide(self, t, h, x, z, v, a, fz):
         """decide() over links: the held messages, then each link commits t."""
-        heard = [[autonomy.Broadcast(*m.values[3:]) if m is not None else autonomy.Broadcast()
-                  for m in pair] for pair in self.held]
+        heard = [[self._broadcast(m) for m in pair] for pair in self.held]
         x_ = x.tolist()
         for pos, (pair, sent) in enumerate(zip(self.links, self.sent)):
             for k, (lk, j) in enumerate(zip(pair, (pos - 1, pos + 1))):
