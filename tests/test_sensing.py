@@ -6,6 +6,7 @@ import math
 import pathlib
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ from orchestrator import mission as mission_mod, reference, system
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data"
 FIG2R = ROOT / "examples" / "fig2_rendezvous.toml"
+FIG2S = ROOT / "examples" / "fig2_sensing.toml"  # fig2_rendezvous, surfacing, with AT_SEA
 FIG2_WAVE = (10.0, 2 * math.pi / 50, 2 * math.pi / 50, 0.0)  # alpha, k, omega, phi; H = 100 m
 AT_SEA = ["sensors.position_sigma=1.0", "sensors.position_period=10.0",
           "sensors.depth_sigma=0.2", "sensors.seed=7"]
@@ -199,8 +201,11 @@ def test_the_wave_model_tracks_a_lagrangian_drifter_within_its_covariance():
 # --- the closed loop: Fig. 2 at sea --------------------------------------------------------------
 
 def _fig2_at_sea(*extra):
-    return mission_mod.load(FIG2R, overrides=[*AT_SEA, "mission.surface=true",
-                                              "simulation.tolerance=5.0", *extra])
+    """examples/fig2_sensing.toml: fig2_rendezvous with AT_SEA, surfacing once met within 5 m."""
+    m = mission_mod.load(FIG2S, overrides=list(extra))
+    assert replace(m, name="fig2_rendezvous") == mission_mod.load(
+        FIG2R, overrides=[*AT_SEA, "mission.surface=true", "simulation.tolerance=5.0", *extra])
+    return m
 
 
 def test_fig2_with_noisy_fixes_and_depth_still_rendezvouses_and_surfaces_together():
