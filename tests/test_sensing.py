@@ -248,3 +248,29 @@ def test_cosimulation_and_reference_draw_the_same_sensing(fmus):
     # measured: dx 4.6e-4 m, dz 3.0e-3 m, another seed 15 m
     assert dx < 0.01 and dz < 0.05, (dx, dz)
     assert seed_dz > 100 * dz
+
+
+@pytest.mark.parametrize("depth_sigma", [0.5, 2.0])
+def test_depth_noise_enters_the_estimators_depth_keeping_as_the_loop_predicts(depth_sigma):
+    """Depth keeping on the measured depth z_m = z + sigma n: with the command held over a step h,
+    e' = (1 - g h) e - g h sigma n per step, so the true depth wanders about the target with the
+    stationary spread sigma sqrt(g h / (2 - g h)) (0.16 sigma for g = 0.5 1/s, h = 0.1 s).  Exact
+    depth would give 0; noise added twice, or to the target too, a different spread."""
+    from fmus.model import autonomy
+    from fmus.model.settings import Settings
+
+    s = Settings(estimate=True, depth_sigma=depth_sigma, sensors_seed=3, z1=-25.0, z2=-35.0)
+    logic = autonomy.DrifterLogic(s)
+    h, z, zs = 0.1, -25.0, []
+    left = right = autonomy.Broadcast()
+    for n in range(6000):
+        t = n * h
+        u, _, _ = logic.command(t, 0.0, z, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        logic.advance(t, h, 0.0, z, 0.0, 0.0, 0.0, 0.0, 0.0, left, right)
+        z += u * h  # still water: dz/dt = u
+        zs.append(z)
+    assert logic.estimator.target_depth() == pytest.approx(-25.0)
+    g = s.keep_gain
+    theory = depth_sigma * math.sqrt(g * h / (2 - g * h))
+    assert np.std(zs[500:]) == pytest.approx(theory, rel=0.1)
+    assert abs(np.mean(zs[500:]) + 25.0) < 0.1 * depth_sigma
