@@ -16,7 +16,7 @@ from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 
-from .model import signals
+from .model import sampling, signals
 
 # unit name -> SI base-unit exponents (FMI 2.0 UnitDefinitions)
 UNITS = {
@@ -85,12 +85,29 @@ class Slave(Fmi2Slave):
             self.input(sig.name, start, f"probe {sig.description}", sig.unit)
         for sig in (*signals.FLOW, *signals.GRADIENT):
             self.output(sig.name, f"{sig.description} at (x, z, t)", sig.unit)
+        for sig in signals.SAMPLE:  # optional in the contract: the sample's own stamps
+            self.output(sig.name, f"{sig.description} (this FMU's time, its x, z inputs)", sig.unit)
+
+    def stamp_probe(self):
+        """The ocean's flow outputs are at its current time and its position inputs: say so."""
+        self.t_sample, self.x_sample, self.z_sample = self._time, self.x, self.z
 
     def gradient_inputs(self):
         """The vehicle's optional inputs: the flow's partial derivatives at the drifter (0 when
         nothing is connected: the water velocity is then held over the step)."""
         for sig in signals.GRADIENT:
             self.input(sig.name, 0.0, f"{sig.description} at the drifter", sig.unit)
+        self.sample_inputs("the flow inputs")
+
+    def sample_inputs(self, what):
+        """Optional inputs: where and when ``what`` were sampled (unconnected: taken as fresh)."""
+        for sig in signals.SAMPLE:
+            self.input(sig.name, sampling.NO_STAMP, f"{sig.description}: stamp of {what}",
+                       sig.unit)
+
+    def recover_input(self):
+        """Optional input: the recovery model (fmus/model/sampling.recovered)."""
+        self.input(signals.RECOVER.name, 0.0, signals.RECOVER.description, signals.RECOVER.unit)
 
     def vehicle_signals(self, v0_note="", state=("x", "z")):
         """The vehicle role's contract: H, x0, z0, v0; inputs fx, fz, u; outputs x, z, v, a

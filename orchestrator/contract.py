@@ -34,6 +34,8 @@ def _signals(group, causality: str, required: bool = True, rename=None, prefix: 
 
 _GRADIENT_NOTE = ("optional on both sides, connected when both have them (the vehicle then "
                   "extrapolates the flow over the step: second-order coupling): ")
+_STAMP_NOTE = ("optional: where and when the flow was sampled (the readers then do not depend on "
+               "the master's call order, docs/ssp.md): ")
 _OWN, _SIDE = signals.OWN, signals.NEIGHBOUR
 
 CONTRACT: dict[str, tuple[Var, ...]] = {
@@ -41,6 +43,7 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
         *_signals(signals.POSITION, "input", prefix="probe "),
         *_signals(signals.FLOW, "output", prefix="at (x, z, t): "),
         *_signals(signals.GRADIENT, "output", required=False, prefix=_GRADIENT_NOTE),
+        *_signals(signals.SAMPLE, "output", required=False, prefix=_STAMP_NOTE),
         Var("H", "parameter", unit="m", required=False, meaning="water depth"),
         Var("alpha", "parameter", unit="m2/s", required=False, meaning="wave ordering parameter"),
         Var("k", "parameter", unit="rad/m", required=False, meaning="wavenumber"),
@@ -52,6 +55,8 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
         *_signals(signals.FLOW, "input", prefix="at the vehicle: "),
         *_signals((signals.COMMAND,), "input"),
         *_signals(signals.GRADIENT, "input", required=False, prefix=_GRADIENT_NOTE),
+        *_signals(signals.SAMPLE, "input", required=False, prefix=_STAMP_NOTE + "of fx, fz: "),
+        *_signals((signals.RECOVER,), "input", required=False, prefix="optional: "),
         *_signals(signals.STATE[:3], "output"),
         *_signals(signals.STATE[3:], "output", required=False),
         *_signals(signals.INITIAL[3:], "parameter", required=False),
@@ -65,8 +70,11 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
         *(v for side in signals.SIDES for v in _signals(
             _SIDE, "input", rename=lambda n, side=side: signals.neighbour_input(n, side),
             prefix=f"{side} neighbour's ")),
+        *_signals(signals.FLOW[:1], "input", required=False, prefix="of fz's flow sample: "),
+        *_signals(signals.SAMPLE, "input", required=False, prefix=_STAMP_NOTE + "of fx, fz: "),
         *_signals(signals.CONTROL[:1], "output"),
         *_signals(signals.CONTROL[1:], "output", required=False),
+        *_signals((signals.RECOVER,), "output", required=False, prefix="optional: "),
         # the Settings' encoding: optional, a controller takes those it has
         *(Var(p.name, "parameter", type=p.kind.capitalize(), unit=p.unit or "", required=False,
               meaning=p.description) for p in PARAMETERS),

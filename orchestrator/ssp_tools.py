@@ -29,6 +29,8 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
+from fmus.model import signals
+
 from . import fmi
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -41,6 +43,11 @@ class ToolRun:
     t: float  # final time reached
     x: np.ndarray  # final x of vehicle0, vehicle1, ...
     z: np.ndarray
+    #: final controller outputs per drifter (ctrl0, ctrl1, ...): signals.ESTIMATES and phase
+    controllers: dict = None
+    #: per step, the vehicles' x and z after the step (rows x vehicles), if the tool gives them
+    x_steps: np.ndarray | None = None
+    z_steps: np.ndarray | None = None
 
     @property
     def meeting_x(self) -> float:
@@ -51,9 +58,12 @@ class ToolUnavailable(RuntimeError):
     """The tool cannot be loaded in this environment (not a failure of the system)."""
 
 
-def _vehicles(names) -> list[str]:
-    names = [n for n in names if n.startswith("vehicle")]
-    return sorted(names, key=lambda n: int(n[len("vehicle"):]))
+def _vehicles(names, prefix="vehicle") -> list[str]:
+    names = [n for n in names if n.startswith(prefix)]
+    return sorted(names, key=lambda n: int(n[len(prefix):]))
+
+
+_CONTROLLER_OUTPUTS = (*signals.ESTIMATES, "phase")
 
 
 def typed_parameters(ssp_path: str | Path):
@@ -95,11 +105,15 @@ def run_fmpy(ssp_path: str | Path, step: float, stop_time: float) -> ToolRun:
         rows = simulate_ssp(str(ssp_path), start_time=0.0, stop_time=(n - 0.5) * step,
                             step_size=step, parameter_set=params)
     last = rows[-1]
-    vehicles = _vehicles(c.name for c in ssd.system.elements)
+    names = [c.name for c in ssd.system.elements]
+    vehicles, ctrls = _vehicles(names), _vehicles(names, "ctrl")
     # a row holds the step's start time and the connector values after its doStep
     return ToolRun("fmpy.ssp", step, float(last["time"]) + step,
                    np.array([last[f"{v}.x"] for v in vehicles]),
-                   np.array([last[f"{v}.z"] for v in vehicles]))
+                   np.array([last[f"{v}.z"] for v in vehicles]),
+                   {s: np.array([last[f"{c}.{s}"] for c in ctrls]) for s in _CONTROLLER_OUTPUTS},
+                   np.array([rows[f"{v}.x"] for v in vehicles]).T,
+                   np.array([rows[f"{v}.z"] for v in vehicles]).T)
 
 
 def tbb_library() -> Path | None:
@@ -148,20 +162,23 @@ def run_ecos(ssp_path: str | Path, step: float, stop_time: float,
     ecospy.EcosLib.set_log_level(log_level)
     with unpacked(ssp_path) as folder, fmi.folded_sys_path(keep_added=False):
         root = ET.parse(Path(folder) / "SystemStructure.ssd").getroot()
-        vehicles = _vehicles(c.get("name") for c in root.iter(f"{{{SSD_NS}}}Component"))
+        names = [c.get("name") for c in root.iter(f"{{{SSD_NS}}}Component")]
         sim = ecospy.EcosSimulation(step_size=step, ssp_path=folder)
         try:
-            return _run_ecos(ecospy, sim, vehicles, step, stop_time, parameter_set)
+            return _run_ecos(ecospy, sim, _vehicles(names), _vehicles(names, "ctrl"), step,
+                             stop_time, parameter_set)
         finally:
             sim.free()
 
 
-def _run_ecos(ecospy, sim, vehicles, step, stop_time, parameter_set) -> ToolRun:
+def _run_ecos(ecospy, sim, vehicles, ctrls, step, stop_time, parameter_set) -> ToolRun:
     if not sim.init(parameter_set=parameter_set):
         raise RuntimeError(f"ecos init failed: {ecospy.EcosLib.get_last_error()}")
     sim.step(int(round(stop_time / step)))  # a whole number of steps, no time drift
     run = ToolRun("ecos", step, sim.get_time(),
                   np.array([sim.get_real(f"{v}::x") for v in vehicles]),
-                  np.array([sim.get_real(f"{v}::z") for v in vehicles]))
+                  np.array([sim.get_real(f"{v}::z") for v in vehicles]),
+                  {s: np.array([sim.get_real(f"{c}::{s}") for c in ctrls])
+                   for s in _CONTROLLER_OUTPUTS})
     sim.terminate()
     return run

@@ -6,13 +6,19 @@ instances, and each ``set`` first copies its connected values.
 
 Call order per communication step t_n -> t_n + h (all values at t_n are fresh, none is stale):
 
-1. ocean_i   set x, z;            get fx, fz, grad (flow and its partial derivatives at t_n)
-2. vehicle_i set fx, fz, grad;    get v, a         (feedthrough: Lagrangian v = fx, drag a)
-3. ctrl_i    set own and neighbours' signals; get u, w, e and its broadcast (phase, estimates, ...)
+1. ocean_i   set x, z;            get fx, fz, grad, stamps (flow and its partial derivatives at
+                                                    t_n, and where and when they were taken)
+2. vehicle_i set fx, fz, grad, stamps; get v, a    (feedthrough: Lagrangian v = fx, drag a)
+3. ctrl_i    set own and neighbours' signals, fx and the stamps; get u, w, e, recover and its
+             broadcast (phase, estimates, ...)
    -- the master records t_n here --
-4. vehicle_i set u; doStep;       get x, z         (state at t_n + h; u held, the flow
+4. vehicle_i set u, recover; doStep; get x, z      (state at t_n + h; u held, the flow
                                                     extrapolated along the path with grad)
 5. ocean_i, ctrl_i doStep                          (advance their clocks / internal state)
+
+In this order every stamp equals its reader's own instant, so the stamps change nothing here; a
+master with another order (Jacobi: fmpy.ssp, ecos) hands values one step old, and the stamps let
+the blocks tell (fmus/model/sampling.py, docs/ssp.md).
 """
 from __future__ import annotations
 
@@ -71,7 +77,8 @@ def controller_settings(mission: Mission, position: int, index: int) -> Settings
                     has_left=position > 0, has_right=position < len(mission.drifters) - 1,
                     tolerance=mission.simulation.tolerance, dwell_time=plan.dwell_time,
                     estimate=plan.estimate, surface=plan.surface, alpha=w.alpha, k=w.k,
-                    omega=w.omega, phi=w.phi, z1=plan.z1, z2=plan.z2, noise=plan.noise,
+                    omega=w.omega, phi=w.phi, z1=plan.z1, z2=plan.z2,
+                    z_start=min(max(mission.drifters[index].z, -w.H), 0.0), noise=plan.noise,
                     seed=plan.seed * 100003 + index,
                     scales=tuple(scales[name] for name in sensors.SIGNALS))
 
@@ -83,9 +90,13 @@ def build(mission: Mission) -> System:
     n = len(order)
     sig = signals
     position, state = sig.names(sig.POSITION), sig.names(sig.STATE)  # (x, z), (x, z, v, a)
-    flow = (*sig.names(sig.FLOW),
-            *(sig.GRADIENT_NAMES if mission.simulation.coupling == "extrapolated" else ()))
-    u = sig.COMMAND.name
+    extrapolated = mission.simulation.coupling == "extrapolated"
+    # the flow's gradient and its sample's stamps, if both sides have them (the vehicle brings a
+    # stale sample to its own instant with them: fmus/model/sampling.py)
+    flow = (*sig.names(sig.FLOW), *((*sig.GRADIENT_NAMES, *sig.SAMPLE_NAMES) if extrapolated else ()))
+    probe = (*sig.names(sig.FLOW), *(sig.GRADIENT_NAMES if extrapolated else ()),
+             *sig.SAMPLE_NAMES)  # what the master reads of the ocean (the stamps for the controller)
+    u, recover = sig.COMMAND.name, sig.RECOVER.name
     instances, connections = [], []
     for pos, i in enumerate(order):
         start = mission.drifters[i]
@@ -103,6 +114,8 @@ def build(mission: Mission) -> System:
             wire((ocean, var), (vehicle, var))
         for var in sig.names(sig.OWN):  # own state from the vehicle, fz from the ocean
             wire((vehicle if var in state else ocean, var), (ctrl, var))
+        for var in (sig.FLOW[0].name, *sig.SAMPLE_NAMES):  # the rest of fz's sample, stamped
+            wire((ocean, var), (ctrl, var))
         for side, npos, heard in (("left", pos - 1, autonomy.FROM_LEFT),
                                   ("right", pos + 1, autonomy.FROM_RIGHT)):
             if 0 <= npos < n:
@@ -112,22 +125,23 @@ def build(mission: Mission) -> System:
                 for var in heard:
                     wire((their_ctrl, var), (ctrl, sig.neighbour_input(var, side)))
         wire((ctrl, u), (vehicle, u))
+        wire((ctrl, recover), (vehicle, recover))
 
     line = [names(i) for i in order]
     inputs_of = {}
     for conn in connections:
         inputs_of.setdefault(conn.dst[0], []).append(conn.dst[1])
-    ctrl_out = (*sig.names(sig.CONTROL), *sig.names(sig.BROADCAST))
+    ctrl_out = (*sig.names(sig.CONTROL), recover, *sig.names(sig.BROADCAST))
     feedthrough = tuple(v for v in state if v not in position)  # v, a: the flow's images
 
     schedule = [
         Phase("set", tuple((o, position) for o, _, _ in line)),
-        Phase("get", tuple((o, flow) for o, _, _ in line)),
+        Phase("get", tuple((o, probe) for o, _, _ in line)),
         Phase("set", tuple((v, flow) for _, v, _ in line)),
         Phase("get", tuple((v, feedthrough) for _, v, _ in line)),
         Phase("set", tuple((c, tuple(inputs_of[c])) for _, _, c in line)),
         Phase("get", tuple((c, ctrl_out) for _, _, c in line)),
-        Phase("set", tuple((v, (u,)) for _, v, _ in line)),
+        Phase("set", tuple((v, (u, recover)) for _, v, _ in line)),
         Phase("step", tuple((v, ()) for _, v, _ in line)),
         Phase("get", tuple((v, position) for _, v, _ in line)),
         Phase("step", tuple((name, ()) for o, _, c in line for name in (o, c))),

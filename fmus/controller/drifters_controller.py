@@ -4,7 +4,7 @@ The mission logic is fmus/model/autonomy.py; this class only binds FMI variables
 """
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Variability, String
 
-from ..model import autonomy, signals
+from ..model import autonomy, sampling, signals
 from ..model.settings import PARAMETERS, Settings
 from ..slave_base import Slave
 
@@ -29,8 +29,15 @@ class Controller(Slave):
                 start = autonomy.NEVER if name == "t_surface" else 0.0
                 self.input(signals.neighbour_input(name, side), start,
                            f"{side} neighbour's {broadcast[name].description}", broadcast[name].unit)
+        # optional: the flow sample fz came with (the water velocity fx and its stamps), so the
+        # estimator takes one consistent sample whoever runs the blocks (fmus/model/sampling.py)
+        self.input(signals.FLOW[0].name, 0.0, f"{signals.FLOW[0].description} of the flow sample",
+                   signals.FLOW[0].unit)
+        self.sample_inputs("fx and fz")
         for sig in signals.CONTROL:
             self.output(sig.name, sig.description, sig.unit)
+        self.output(signals.RECOVER.name, signals.RECOVER.description, signals.RECOVER.unit,
+                    derived=False)
         for sig in signals.BROADCAST:
             self.output(sig.name, f"{sig.description} (to the neighbours)", sig.unit,
                         derived=False)  # written by advance(), not refresh()
@@ -40,11 +47,32 @@ class Controller(Slave):
                                       initial=Fmi2Initial.exact,
                                       description="why the estimation failed (empty if it did not)"))
         self.logic = None
+        self._t_in = 0.0  # this FMU's time when its inputs were last set
         self.start()
 
     def start(self):
         self.logic = autonomy.DrifterLogic(Settings.from_parameters(self))
+        self._last_sample = sampling.NO_STAMP
         self._publish()
+
+    def set_real(self, vrs, values):
+        super().set_real(vrs, values)
+        self._t_in = self._time
+
+    def _sample(self, dt):
+        """The estimator's sample: None (the own signals: the flow was taken here and now, or
+        carries no stamp), the stamped flow sample, or () if it is not new or not this drifter's."""
+        if self.t_sample <= sampling.NO_STAMP:
+            return None
+        speed = abs(self.v) + abs(self.fz) + abs(self.u) + abs(self.logic.s.M)
+        off = sampling.offset(self._t_in, self.x, self.z, self.t_sample, self.x_sample,
+                              self.z_sample, 2.0 * dt, speed)
+        if off is None or self.t_sample <= self._last_sample:
+            return ()
+        self._last_sample = self.t_sample
+        if off[0] == 0.0 and off[1] == 0.0 and abs(off[2]) <= 1e-9 * max(1.0, abs(self._t_in)):
+            return None  # taken at the own instant: the own signals (bit for bit as before)
+        return (self.t_sample, self.x_sample, self.z_sample, self.fx, self.fz)
 
     def _neighbour(self, side, names):
         b = autonomy.Broadcast()
@@ -55,7 +83,7 @@ class Controller(Slave):
     def advance(self, t, dt):
         self.logic.advance(t, dt, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.x_right,
                            self._neighbour("left", autonomy.FROM_LEFT),
-                           self._neighbour("right", autonomy.FROM_RIGHT))
+                           self._neighbour("right", autonomy.FROM_RIGHT), self._sample(dt))
         self._publish()
 
     def _publish(self):
@@ -63,10 +91,19 @@ class Controller(Slave):
         for name in autonomy.BROADCAST:
             setattr(self, name, float(getattr(b, name)))
         self.failure = self.logic.failure
+        self.recover = self.logic.recover
 
     def refresh(self):
         if self.logic is None:
             return
+        x, z, v, xl, vl, xr, vr = (self.x, self.z, self.v, self.x_left, self.v_left, self.x_right,
+                                   self.v_right)
+        late = self._time - self._t_in
+        if late != 0.0:
+            # inputs set before the last step (a Jacobi master): the state they describe, brought
+            # to this FMU's time to first order (own depth rate: the flow plus the last command)
+            x, z, v = x + v * late, z + (self.fz + self.u) * late, v + self.a * late
+            xl, vl = xl + vl * late, vl + self.a_left * late
+            xr, vr = xr + vr * late, vr + self.a_right * late
         self.u, self.w, self.e = self.logic.command(
-            self._time, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.v_left,
-            self.a_left, self.x_right, self.v_right, self.a_right)
+            self._time, x, z, v, self.a, self.fz, xl, vl, self.a_left, xr, vr, self.a_right)

@@ -1,5 +1,5 @@
 """Vehicle plant FMU: one drifter, Lagrangian (3) or linear drag (2), depth held in [-H, 0]."""
-from ..model import vehicle
+from ..model import sampling, vehicle
 from ..slave_base import Slave
 
 
@@ -14,6 +14,7 @@ class Drifter(Slave):
         self.parameter("cd_over_m", 0.0, "drag parameter over mass (drag model)", "1/s")
         self.vehicle_signals(" (drag model)")
         self.gradient_inputs()
+        self.recover_input()
         self._vs = 0.0          # velocity state (drag model)
         self._fx_held = None    # the flow held over the last step (Lagrangian a)
         self._last_dt = 0.0
@@ -21,23 +22,44 @@ class Drifter(Slave):
 
     def start(self):
         self.x, self.z, self._vs = self.x0, min(max(self.z0, -self.H), 0.0), self.v0
+        self._held = False
+
+    def _gradient(self):
+        return (self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx, self.dfz_dz, self.dfz_dt)
+
+    def _flow_here(self, window):
+        """The flow inputs at this drifter's own (t, x, z): as given when their stamps say they
+        were taken here and now (or say nothing), else brought here with the gradient."""
+        fx, fz = self.fx, self.fz
+        speed = abs(fx) + abs(fz) + abs(self.u) + abs(self._vs)
+        off = sampling.offset(self._time, self.x, self.z, self.t_sample, self.x_sample,
+                              self.z_sample, window, speed)
+        if off is None or off == (0.0, 0.0, 0.0):
+            return fx, fz
+        return sampling.brought_to(fx, fz, self._gradient(), *off)
 
     def advance(self, t, dt):
-        fx, fz = self.fx, self.fz
+        if self._held or sampling.recovered(self.recover, self.z):
+            self._held, self._vs = True, 0.0  # recovered: stays where it surfaced
+            return
+        fx, fz = self._flow_here(2.0 * dt)
         vx, vz = (self._vs if self.model == vehicle.DRAG else fx), fz + self.u
-        rx, rz = vehicle.path_rates((self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx,
-                                     self.dfz_dz, self.dfz_dt), vx, vz)
+        rx, rz = vehicle.path_rates(self._gradient(), vx, vz)
         self.x, self.z, self._vs = vehicle.drifter_step_scalar(
             self.model, self.x, self.z, self._vs, fx, fz, self.u, dt, self.H, self.cd_over_m,
             rx, rz)
-        self._fx_held, self._last_dt = self.fx, dt
+        self._fx_held, self._last_dt = fx, dt
 
     def refresh(self):
-        self.v = vehicle.drifter_velocity(self.model, self._vs, self.fx)
+        if self._held:
+            self.v = self.a = 0.0
+            return
+        fx, _ = self._flow_here(2.0 * self._last_dt)
+        self.v = vehicle.drifter_velocity(self.model, self._vs, fx)
         if self.model == vehicle.DRAG:
-            self.a = vehicle.drag_acceleration(self._vs, self.fx, self.cd_over_m)
+            self.a = vehicle.drag_acceleration(self._vs, fx, self.cd_over_m)
         elif self._fx_held is not None and self._last_dt > 0:
             # Lagrangian: the flow's change along the path over the last step (not used by the laws)
-            self.a = (self.fx - self._fx_held) / self._last_dt
+            self.a = (fx - self._fx_held) / self._last_dt
         else:
             self.a = 0.0

@@ -27,6 +27,7 @@ from dataclasses import dataclass, fields
 from . import consensus, control, sensors
 from .estimation import estimator
 from .settings import Settings
+from .vehicle import DRAG
 
 ESTIMATE, CONSENSUS, RENDEZVOUS, SURFACE, DONE, FAILED = 0, 1, 2, 3, 4, -1
 PHASES = {ESTIMATE: "estimate", CONSENSUS: "consensus", RENDEZVOUS: "rendezvous",
@@ -95,7 +96,8 @@ class DrifterLogic:
         self.sensors = sensors.Sensors(s.noise, s.seed, dict(zip(sensors.SIGNALS, s.scales)))
         if s.estimate:
             self.phase = ESTIMATE
-            self.estimator = estimator.WaveEstimator(s.H, s.model, s.cd_over_m, s.z1, s.z2)
+            self.estimator = estimator.WaveEstimator(s.H, s.model, s.cd_over_m, s.z1, s.z2,
+                                                     z_start=s.z_start)
         else:
             self.phase = RENDEZVOUS
             self.params = tuple(s.wave)
@@ -122,8 +124,14 @@ class DrifterLogic:
         return control.depth_keeping_command(z, target, fz, s.keep_gain, s.M), 0.0, 0.0
 
     # -- the decisions at the end of a step ----------------------------------------------------
-    def advance(self, t, h, x, z, v, a, fz, xl, xr, left: Broadcast, right: Broadcast) -> None:
-        """Take the step's samples (all at t) and the neighbours' broadcasts; decide for t + h."""
+    def advance(self, t, h, x, z, v, a, fz, xl, xr, left: Broadcast, right: Broadcast,
+                sample=None) -> None:
+        """Take the step's samples (all at t) and the neighbours' broadcasts; decide for t + h.
+
+        ``sample``: what the estimator takes. None: the own signals (t, x, z, v, a, fz), all of one
+        instant; else a stamped flow sample (t_s, x_s, z_s, fx_s, fz_s), an exact point of the wave
+        field whoever ran the blocks in whatever order (fmus/model/sampling.py), or () when this
+        step brought no new one."""
         s, b = self.s, self.broadcast
         b.count_L = left.count_L + 1.0 if s.has_left else 0.0
         b.count_R = right.count_R + 1.0 if s.has_right else 0.0
@@ -131,7 +139,13 @@ class DrifterLogic:
         b.estimated_L, b.estimated_R = chain(self.phase >= CONSENSUS, left.estimated_L,
                                              right.estimated_R, s.has_left, s.has_right)
         if self.phase == ESTIMATE:  # the estimator's samples come through the sensor model
-            self._estimate(t, *self.sensors.measure(x, z, v, a, fz))
+            if sample is None:
+                self._estimate(t, *self.sensors.measure(x, z, v, a, fz))
+            elif sample:
+                t_s, x_s, z_s, fx_s, fz_s = sample
+                # the sample's water velocity as the own sensors give it: v for (3), v + a/c for (2)
+                v_s, a_s = ((v, s.cd_over_m * (fx_s - v)) if s.model == DRAG else (fx_s, a))
+                self._estimate(t_s, *self.sensors.measure(x_s, z_s, v_s, a_s, fz_s))
         elif self.phase == CONSENSUS:
             self._consensus(t, left, right)
         elif self.phase == RENDEZVOUS:
@@ -139,6 +153,12 @@ class DrifterLogic:
         elif self.phase == SURFACE and z >= 0.0:
             self._enter(DONE, t)
         b.phase = self.phase
+
+    @property
+    def recover(self) -> float:
+        """1.0 from the surfacing on: the vehicle is recovered once at the surface (the
+        recovery model, fmus/model/sampling.recovered), so it stays where it surfaced."""
+        return 1.0 if self.phase in (SURFACE, DONE) else 0.0
 
     def _enter(self, phase: int, t: float) -> None:
         self.phase_end[self.phase] = t

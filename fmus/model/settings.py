@@ -14,6 +14,7 @@ from .sensors import SIGNALS as SENSED
 from .vehicle import LAGRANGIAN
 
 NO_DEPTH = 0.0  #: FMU encoding of "the estimator chooses the depth" (z = 0 is the surface)
+_DEPTHS = ("z1", "z2", "z_start")  #: depths encoded with NO_DEPTH for None
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,9 @@ class Settings:
     phi: float = 0.0  #: [rad]
     z1: float | None = None  #: estimation depths [m] (None: the estimator chooses)
     z2: float | None = None
+    #: the drifter's start height [m] (None: unknown); the estimator's first depth is on its side
+    #: of mid-depth, so it does not hang on a first sample a master may fill with zeros
+    z_start: float | None = None
     noise: float = 0.0  #: sensor noise on the estimator's samples, a fraction of each scale
     seed: int = 0  #: seed of the sensor noise
     #: scale of each sensed signal (x, z, v, fz, a) for the noise model, sensors.signal_scales
@@ -64,7 +68,7 @@ class Settings:
             value = get(p.name)
             if p.name.startswith("scale_"):
                 scales[SENSED.index(p.name[6:])] = float(value)
-            elif p.name in ("z1", "z2"):
+            elif p.name in _DEPTHS:
                 kwargs[p.name] = None if value == NO_DEPTH else float(value)
             elif p.name in known:
                 kwargs[p.name] = {"integer": int, "boolean": bool}.get(p.kind, float)(value)
@@ -82,7 +86,7 @@ class Parameter:
         if self.name.startswith("scale_"):
             return float(s.scales[SENSED.index(self.name[6:])])
         value = getattr(s, self.name)
-        if self.name in ("z1", "z2"):
+        if self.name in _DEPTHS:
             return NO_DEPTH if value is None else float(value)
         return {"integer": int, "boolean": bool}.get(self.kind, float)(value)
 
@@ -110,6 +114,8 @@ PARAMETERS = (
     Parameter("dwell_time", "real", "s", "time met before the drifter is ready to surface"),
     Parameter("z1", "real", "m", "first estimation depth (0: the estimator chooses)"),
     Parameter("z2", "real", "m", "second estimation depth (0: the estimator chooses)"),
+    Parameter("z_start", "real", "m", "start height of the drifter: the first estimation depth "
+              "is on its side of mid-depth (0: the side of its first sample)"),
     Parameter("noise", "real", "1",
               "simulated sensor noise on the estimator's samples, fraction of each scale"),
     Parameter("seed", "integer", None, "seed of the simulated sensor noise"),

@@ -33,6 +33,14 @@ GRADIENT = (Signal("dfx_dx", "1/s", "d fx / d x"), Signal("dfx_dz", "1/s", "d fx
             Signal("dfx_dt", "m/s2", "d fx / d t"), Signal("dfz_dx", "1/s", "d fz / d x"),
             Signal("dfz_dz", "1/s", "d fz / d z"), Signal("dfz_dt", "m/s2", "d fz / d t"))
 GRADIENT_NAMES = names(GRADIENT)
+#: where and when the flow was sampled: the ocean's clock and the probe position it evaluated
+#: (optional on every side: with them a block reading the flow knows how old it is, whatever
+#: the master's call order; the vehicle brings it to its own instant with the gradient, the
+#: controller's estimator takes (t, x, z, fx, fz) as one consistent sample; docs/ssp.md)
+SAMPLE = (Signal("t_sample", "s", "time at which the flow was evaluated"),
+          Signal("x_sample", "m", "probe x at which the flow was evaluated"),
+          Signal("z_sample", "m", "probe z at which the flow was evaluated"))
+SAMPLE_NAMES = names(SAMPLE)
 
 # --- the vehicle: water velocity and command in, state out -------------------------------------
 COMMAND = Signal("u", "m/s", "commanded vertical speed through the water, positive up")
@@ -47,6 +55,9 @@ INITIAL = (Signal("H", "m", "water depth"),
 OWN = (*STATE, FLOW[1])  #: what a controller measures of itself (x, z, v, a, fz)
 NEIGHBOUR = STATE[:1] + STATE[2:]  #: what it hears of each neighbour's vehicle (x, v, a)
 SIDES = ("left", "right")
+#: controller -> vehicle (optional): the recovery model, docs/ssp.md
+RECOVER = Signal("recover", "1", "1: the drifter is recovered once at the surface (it stays where "
+                 "it surfaced)")
 CONTROL = (COMMAND,
            Signal("w", "1", "virtual control: the transformed depth d = cos(pi z/H) to track"),
            Signal("e", "1", "tracking error d - w"))

@@ -1,5 +1,5 @@
 """Vehicle plant FMU: a second-order drifter with quadratic drag (the paper's nonlinear second order)."""
-from ..model import vehicle
+from ..model import sampling, vehicle
 from ..slave_base import Slave
 
 
@@ -11,14 +11,21 @@ class QuadraticDrifter(Slave):
         super().__init__(**kwargs)
         self.parameter("cq_over_m", 40.0, "quadratic drag coefficient over mass", "1/m")
         self.vehicle_signals(state=("x", "z", "v"))
+        self.recover_input()
         self.start()
 
     def start(self):
         self.x, self.z, self.v = self.x0, min(max(self.z0, -self.H), 0.0), self.v0
 
     def advance(self, t, dt):
+        if sampling.recovered(self.recover, self.z):
+            self.v = 0.0  # recovered: stays where it surfaced
+            return
         self.x, self.z, self.v = vehicle.quadratic_drag_step(
             self.x, self.z, self.v, self.fx, self.fz, self.u, dt, self.H, self.cq_over_m)
 
     def refresh(self):
+        if sampling.recovered(self.recover, self.z) and self.v == 0.0:
+            self.a = 0.0
+            return
         self.a = vehicle.quadratic_drag_acceleration(self.v, self.fx, self.cq_over_m)

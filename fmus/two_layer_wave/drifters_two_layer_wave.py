@@ -18,6 +18,7 @@ class TwoLayerWave(Slave):
         self.ocean_probe_signals()
 
     def refresh(self):
+        self.stamp_probe()
         args = (self.x, self.z, self._time, self.H, self.a, self.z_u, self.k, self.omega, self.phi)
         self.fx, self.fz = wave.flow_two_layer(*args)
         (self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx, self.dfz_dz,

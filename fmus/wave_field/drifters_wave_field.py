@@ -17,6 +17,7 @@ class WaveField(Slave):
         self.ocean_probe_signals()
 
     def refresh(self):
+        self.stamp_probe()
         (self.fx, self.fz, self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx, self.dfz_dz,
          self.dfz_dt) = wave.flow_and_gradient_scalar(
             self.x, self.z, self._time, self.H, self.alpha, self.k, self.omega, self.phi)

@@ -27,6 +27,7 @@ class WaveSuperposition(Slave):
                             for i in range(1, WAVES + 1))
 
     def refresh(self):
+        self.stamp_probe()
         args = (self.x, self.z, self._time, self.H, self._waves)
         self.fx, self.fz = wave.flow_superposition(*args)
         (self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx, self.dfz_dz,

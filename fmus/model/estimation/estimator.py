@@ -66,7 +66,7 @@ class WaveEstimator:
                  depth2_ratio=0.5, trap_shrink=0.25, min_cos=1e-3, periods=1, settle_tol=None,
                  settle_time=10.0, max_wait=3000.0, stall_window=600.0, stall_blocks=6,
                  stall_tol=0.02, hysteresis=0.3, resolution=1e-6, max_residual=0.5,
-                 period_tol=0.05, smooth=True):
+                 period_tol=0.05, smooth=True, z_start=None):
         if model not in (LAGRANGIAN, DRAG):
             raise ValueError(f"unknown drifter model {model!r}")
         if model == DRAG and not cd_over_m > 0.0:
@@ -102,6 +102,8 @@ class WaveEstimator:
         self.phases = []  #: per completed depth: z, cos, T, dX, t0, t1 and the sample arrays
         self.t_done = None  #: time of convergence / failure [s]
         self._z_target = None if self._d1 is None else self._z_of(self._d1)
+        if self._z_target is None and z_start is not None:
+            self._choose_side(0.0, z_start)
         self._settle_t0, self._settle_ok = None, False
 
     # -- geometry ---------------------------------------------------------------------------------
@@ -115,6 +117,13 @@ class WaveEstimator:
 
     def _z_of(self, d):
         return float(depth_from_d(d, self.H))
+
+    def _choose_side(self, t, z):
+        """z1 on the side of mid-depth where the drifter is (starts) at height z."""
+        side = 1.0 if z >= -0.5 * self.H else -1.0
+        self._d1 = side * self.start_cos
+        self._z_target = self._z_of(self._d1)
+        self.log.append((t, f"first depth z1 = {self._z_target:.4g} m"))
 
     # -- public -----------------------------------------------------------------------------------
     def target_depth(self):
@@ -133,10 +142,7 @@ class WaveEstimator:
         if status is CONVERGED or status is FAILED:
             return status
         if self._z_target is None:
-            side = 1.0 if z >= -0.5 * self.H else -1.0
-            self._d1 = side * self.start_cos
-            self._z_target = self._z_of(self._d1)
-            self.log.append((t, f"first depth z1 = {self._z_target:.4g} m"))
+            self._choose_side(t, z)
         fx = water_velocity_from_drag(v, a, self.cd_over_m) if self._drag else v
         if status is SETTLING:
             # settled once the mean measured depth over each of two consecutive windows of
