@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
 
 from fmus.model import sampling, wave
 from orchestrator import cosim, mission, ssp, ssp_tools
@@ -83,9 +82,11 @@ def test_ecos_gives_our_estimates_meeting_point_and_surfacing(archive, ours, sho
 W = dict(H=100.0, alpha=10.0, k=2 * math.pi / 50, omega=2 * math.pi / 50, phi=0.3)
 
 
-@settings(max_examples=200, deadline=None)
-@given(x=st.floats(-100, 100), z=st.floats(-99, -1), t=st.floats(0, 3000),
-       dx=st.floats(-0.1, 0.1), dz=st.floats(-1, 1), dt=st.floats(-0.2, 0.2))
+OFFSETS = np.random.default_rng(11).uniform([-100, -99, 0, -0.1, -1, -0.2],
+                                            [100, -1, 3000, 0.1, 1, 0.2], size=(300, 6))
+
+
+@pytest.mark.parametrize("x, z, t, dx, dz, dt", OFFSETS)
 def test_a_sample_brought_to_another_instant_is_second_order_close(x, z, t, dx, dz, dt):
     H, a, k, om, phi = W.values()
     f = wave.flow(x, z, t, H, a, k, om, phi)
