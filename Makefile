@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup fmus run test bench readmes clean
+.PHONY: setup fmus mpi run test fuzz bench hosts readmes clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,19 +17,41 @@ setup: $(STAMP)
 fmus: setup
 	$(BIN)/drifters build
 
+# the --mpi shards' tests: Open MPI from Debian's packages (as root, ~1 min) and mpi4py; where
+# that is impossible the tests are skipped and say why
+mpi: setup
+	@command -v mpirun >/dev/null || { command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ] && \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+		openmpi-bin libopenmpi-dev >/dev/null; } || echo "make mpi: no MPI installed (needs root and apt-get)"
+	@command -v mpirun >/dev/null && $(BIN)/python -m pip install --quiet -e '.[test,mpi]' || true
+
 run: fmus
 	$(BIN)/drifters run examples/fig2.toml --out results/fig2
 
+# on every core (pytest-xdist); worksteal keeps the few minute-long whole missions off the tail
 test: fmus
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist worksteal
+
+# thousands of generated hostile inputs (tests/test_fuzz.py; CI runs a small fixed set)
+DRIFTERS_FUZZ ?= 1000
+fuzz: fmus
+	DRIFTERS_FUZZ=$(DRIFTERS_FUZZ) $(BIN)/python -m pytest -q -x tests/test_fuzz.py
 
 bench: fmus
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/sweep_speedup.py
 	$(BIN)/python benchmarks/floor_before_after.py
+	$(BIN)/python benchmarks/shard_speedup.py
+	$(BIN)/python benchmarks/shard_cost.py
 
-readmes: setup  # fmus/<block>/README.md from the built FMUs (a test checks they are current)
+hosts: fmus  # exit sweeps in every host, ours vs pythonfmu's binary (docs/hosts.md; ~30 min)
+	$(BIN)/python tests/host_exits.py --runs 24 c fmpy fmpy-ssp ecospy nonumpy
+	$(BIN)/python tests/host_exits.py --runs 24 --wheel-binary c fmpy fmpy-ssp ecospy nonumpy
+	$(BIN)/python tests/host_exits.py --runs 12 master
+
+readmes: setup  # fmus/<block>/README.md, docs/mission_ranges.md (tests check they are current)
 	$(BIN)/python -m orchestrator.fmu_readme
+	$(BIN)/python -m orchestrator.mission
 
 clean:
 	rm -rf build results $(VENV)

@@ -32,9 +32,9 @@ def blocks_for(mission: Mission, fmus: dict[str, Path] | None = None) -> dict[st
 class CosimStepper:
     """The FMI master as the run driver's stepper (orchestrator/run.py)."""
 
-    def __init__(self, mission: Mission, blocks: dict[str, Block]):
+    def __init__(self, mission: Mission, blocks: dict[str, Block], fmi_logger=None):
         self.mission = mission
-        self.master = Master(system_mod.build(mission), blocks)
+        self.master = Master(system_mod.build(mission), blocks, fmi_logger=fmi_logger)
 
     @property
     def t(self) -> float:
@@ -70,12 +70,20 @@ class CosimStepper:
 
 
 def simulate(mission: Mission, fmus: dict[str, Path] | None = None, progress=None,
-             recorder: Recorder | None = None) -> Results:
+             recorder: Recorder | None = None, fmi_logger=None, processes: int = 1,
+             transport=None) -> Results:
     """Co-simulate the mission on the FMUs; the run ends at stop_time, when every drifter has
     surfaced, or when an estimator fails (the error says which drifter and why).
 
     Records go to ``recorder`` (default: all kept in memory); it is closed however the run
     ends, so its files hold every record made, also after a fault or a KeyboardInterrupt.
+    ``fmi_logger`` (a ``logging.Logger``) turns FMI logging on and receives the FMUs' messages.
     """
-    return drive(mission, CosimStepper(mission, blocks_for(mission, fmus)),
+    if processes > 1 or transport is not None:  # the line cut into shards: the same results
+        from .shards import simulate as sharded
+
+        return sharded(mission, blocks_for(mission, fmus),
+                       recorder or Recorder(mission, "co-simulation"), progress, processes,
+                       transport)
+    return drive(mission, CosimStepper(mission, blocks_for(mission, fmus), fmi_logger),
                  recorder or Recorder(mission, "co-simulation"), progress)

@@ -9,7 +9,8 @@ versions it was written for (``SUPPORTED``; pinned in pyproject.toml):
 - pythonfmu 0.7's double release of its interpreter state at unload, defused before the library
   is closed: ``release_python_state``;
 - pythonfmu's growth of ``sys.path`` (one entry per instantiation): ``folded_sys_path``;
-- fmi2GetRealStatus(fmi2LastSuccessfulTime) where an FMU reports it: ``time_reader``.
+- fmi2GetRealStatus(fmi2LastSuccessfulTime) where an FMU reports it: ``time_reader``;
+- host callbacks whose logger is a Python function, for ``--fmi-logging``: ``logging_callbacks``.
 """
 from __future__ import annotations
 
@@ -17,7 +18,9 @@ import contextlib
 import ctypes
 import functools
 import logging
+import os
 import sys
+from pathlib import Path
 from importlib import metadata
 
 log = logging.getLogger(__name__)
@@ -61,11 +64,23 @@ def this_platform_only(member: str) -> bool:
 
 
 def extract(path) -> str:
-    """Unzip an FMU (this platform's binaries only) into a new temporary folder; returns it."""
+    """Unzip an FMU (this platform's binaries only) into a new temporary folder; returns it.
+
+    The folder is ``drifters-fmu-<pid>-<name>-*`` (``orchestrator.scratch``): a run killed before
+    it could remove it leaves it to the next `drifters`, which removes it."""
+    import shutil
+
     from fmpy import extract as fmpy_extract
 
+    from .scratch import new_dir
+
     check_versions()
-    return fmpy_extract(str(path), include=this_platform_only)
+    unzipdir = new_dir(Path(path).stem)
+    try:
+        return fmpy_extract(str(path), unzipdir=unzipdir, include=this_platform_only)
+    except BaseException:
+        shutil.rmtree(unzipdir, ignore_errors=True)
+        raise
 
 
 @functools.lru_cache(maxsize=None)
@@ -124,7 +139,8 @@ def release_python_state(first) -> None:
     release (the C++ static destructor, then onLibraryUnload -> finalizePythonInterpreter); the
     second touches freed memory and, depending on the heap layout, aborts the process
     (docs/foreign_fmus.md).  Calling the exported finalizePythonInterpreter first releases it
-    once and leaves both handlers nothing to do.  Through the CDLL, so the GIL is released while
+    once and leaves both handlers nothing to do (our build of the library, export_library.py,
+    fixes it; this stays for FMUs carrying pythonfmu's own binary).  Through the CDLL, so the GIL is released while
     its worker thread is joined.  FMUs not made by pythonfmu do not export it: nothing to do.
     """
     try:
@@ -140,11 +156,14 @@ def folded_sys_path(keep_added: bool = True):
     """pythonfmu prepends an FMU's resources folder to ``sys.path`` at every instantiation: keep
     one of each added entry (``keep_added``; the instances may import from there later) or none."""
     before = list(sys.path)
+    cwd = os.getcwd()  # fmpy changes into a binary's folder to load it and stays there on failure
     try:
         yield
     finally:
         added = [p for p in dict.fromkeys(sys.path) if p not in before] if keep_added else []
         sys.path[:] = added + before
+        if os.getcwd() != cwd:
+            os.chdir(cwd)
 
 
 def time_reader(slave):
@@ -160,3 +179,34 @@ def time_reader(slave):
     if fn(slave.component, fmi2LastSuccessfulTime, ref) != 0:
         return None
     return lambda: (fn(slave.component, fmi2LastSuccessfulTime, ref), value.value)
+
+
+_CALLBACKS_ALIVE = []  #: a failed instance is never freed and may still call its logger at exit
+
+
+def logging_callbacks(log_message):
+    """fmi2CallbackFunctions whose logger calls ``log_message(instance, status, category,
+    message)`` (str, int, str, str) for every message an instance logs; fmpy's native proxy
+    formats the printf arguments first (a ctypes callback cannot take C varargs).  They stay
+    alive for the process."""
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from fmpy.logging import addLoggerProxy
+
+    def text(raw) -> str:
+        return raw.decode("utf-8", errors="replace") if raw else ""
+
+    def logger(env, instance, status, category, message):
+        try:
+            log_message(text(instance), int(status), text(category), text(message))
+        except Exception:  # an exception must never cross back into the FMU's C code
+            pass
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(ctypes.byref(cb))
+    _CALLBACKS_ALIVE.append((cb, logger))
+    return cb
