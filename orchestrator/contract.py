@@ -80,6 +80,9 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
             prefix=f"{side} neighbour's ")),
         *_signals(signals.FLOW[:1], "input", required=False, prefix="of fz's flow sample: "),
         *_signals(signals.SAMPLE, "input", required=False, prefix=_STAMP_NOTE + "of fx, fz: "),
+        *_signals(signals.GRADIENT[3:], "input", required=False,
+                  prefix="optional: of fz's flow sample (a stale fz is brought to the controller's "
+                         "own instant with it): "),
         *_signals(signals.CONTROL[:1], "output"),
         *_signals(signals.CONTROL[1:], "output", required=False),
         *_signals((signals.RECOVER,), "output", required=False, prefix="optional: "),

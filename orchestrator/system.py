@@ -9,12 +9,14 @@ Call order per communication step t_n -> t_n + h (all values at t_n are fresh, n
 1. ocean_i   set x, z;            get fx, fz, grad, stamps (flow and its partial derivatives at
                                                     t_n, and where and when they were taken)
 2. vehicle_i set fx, fz, grad, stamps; get v, a    (feedthrough: Lagrangian v = fx, drag a)
-3. ctrl_i    set own and neighbours' signals, fx and the stamps; get u, w, e, recover and its
-             broadcast (phase, estimates, ...)
+3. ctrl_i    set own and neighbours' signals, fx, fz's gradient and the stamps; get u, w, e,
+             recover
    -- the master records t_n here --
 4. vehicle_i set u, recover; doStep; get x, z      (state at t_n + h; u held, the flow
                                                     extrapolated along the path with grad)
-5. ocean_i, ctrl_i doStep                          (advance their clocks / internal state)
+5. ocean_i, ctrl_i doStep                          (advance their clocks / internal state: the
+                                                    controllers decide at t_n)
+6. ctrl_i    get its broadcast (phase, estimates, ...: decided at t_n, heard at t_n + h)
 
 In this order every stamp equals its reader's own instant, so the stamps change nothing here; a
 master with another order (Jacobi: fmpy.ssp, ecos) hands values one step old, and the stamps let
@@ -136,6 +138,8 @@ def build(mission: Mission) -> System:
             wire((vehicle if var in state else ocean, var), (ctrl, var))
         for var in (sig.FLOW[0].name, *sig.SAMPLE_NAMES):  # the rest of fz's sample, stamped
             wire((ocean, var), (ctrl, var))
+        for var in (sig.GRADIENT_NAMES[3:] if extrapolated else ()):  # fz's gradient
+            wire((ocean, var), (ctrl, var))
         for side, npos, heard in (("left", pos - 1, autonomy.FROM_LEFT),
                                   ("right", pos + 1, autonomy.FROM_RIGHT)):
             if 0 <= npos < n:
@@ -151,7 +155,8 @@ def build(mission: Mission) -> System:
     inputs_of = {}
     for conn in connections:
         inputs_of.setdefault(conn.dst[0], []).append(conn.dst[1])
-    ctrl_out = (*sig.names(sig.CONTROL), recover, *sig.names(sig.BROADCAST))
+    commands = (*sig.names(sig.CONTROL), recover)
+    broadcast = sig.names(sig.BROADCAST)
     feedthrough = tuple(v for v in state if v not in position)  # v, a: the flow's images
 
     schedule = [
@@ -160,15 +165,18 @@ def build(mission: Mission) -> System:
         Phase("set", tuple((v, flow) for _, v, _ in line)),
         Phase("get", tuple((v, feedthrough) for _, v, _ in line)),
         Phase("set", tuple((c, tuple(inputs_of[c])) for _, _, c in line)),
-        Phase("get", tuple((c, ctrl_out) for _, _, c in line)),
+        Phase("get", tuple((c, commands) for _, _, c in line)),
         Phase("set", tuple((v, (u, recover)) for _, v, _ in line)),
         Phase("step", tuple((v, ()) for _, v, _ in line)),
         Phase("get", tuple((v, position) for _, v, _ in line)),
         Phase("step", tuple((name, ()) for o, _, c in line for name in (o, c))),
+        # the broadcasts the controllers decided at t_n, heard at t_n + h: one step old, as in
+        # the reference and in a Jacobi master (read before the next step, they would be two)
+        Phase("get", tuple((c, broadcast) for _, _, c in line)),
     ]
     # after initialisation, read every output another block reads before its producer's first get
     prologue = [Phase("get", tuple((v, position) for _, v, _ in line)),
-                Phase("get", tuple((c, ctrl_out) for _, _, c in line))]
+                Phase("get", tuple((c, (*commands, *broadcast)) for _, _, c in line))]
     records = {}
     for signal, role in ((*((s, 1) for s in state[:3]), *((s, 2) for s in sig.names(sig.CONTROL)),
                           ("phase", 2), *((p, 2) for p in sig.ESTIMATES))):

@@ -95,10 +95,12 @@ def _interface(path):
 
 
 def test_wave_probe_has_the_wave_field_interface(foreign_fmus, wave_field_fmu):
-    """Ours less the optional flow gradient: the probe runs with the flow held over the step."""
+    """Ours less the optional flow gradient and sample stamps: the probe runs with the flow held
+    over the step, and its readers take its flow as fresh."""
     ours, foreign = _interface(wave_field_fmu), _interface(foreign_fmus["wave_probe"])
-    assert set(signals.GRADIENT_NAMES) <= ours.keys()
-    assert foreign.keys() == ours.keys() - set(signals.GRADIENT_NAMES)
+    optional = {*signals.GRADIENT_NAMES, *signals.SAMPLE_NAMES}
+    assert optional <= ours.keys()
+    assert foreign.keys() == ours.keys() - optional
     for name, (*attrs, start, vr) in foreign.items():
         *our_attrs, our_start, our_vr = ours[name]
         assert (attrs, vr) == (our_attrs, our_vr), name

@@ -38,6 +38,9 @@ class Controller(Slave):
         self.input(signals.FLOW[0].name, 0.0, f"{signals.FLOW[0].description} of the flow sample",
                    signals.FLOW[0].unit)
         self.sample_inputs("fx and fz")
+        # optional: fz's partial derivatives, to bring a stale fz to the controller's own instant
+        for sig in signals.GRADIENT[3:]:
+            self.input(sig.name, 0.0, f"{sig.description} of the flow sample", sig.unit)
         for sig in signals.CONTROL:
             self.output(sig.name, sig.description, sig.unit)
         self.output(signals.RECOVER.name, signals.RECOVER.description, signals.RECOVER.unit,
@@ -52,6 +55,7 @@ class Controller(Slave):
                                       description="why the estimation failed (empty if it did not)"))
         self.logic = None
         self._t_in = 0.0  # this FMU's time when its inputs were last set
+        self._dt = 0.0  # the last communication step
         self.start()
 
     def start(self):
@@ -82,7 +86,20 @@ class Controller(Slave):
             return None  # taken at the own instant: the own signals (bit for bit as before)
         return (self.t_sample, self.x_sample, self.z_sample, self.fx, self.fz)
 
+    def _fz_at(self, t, x, z):
+        """The vertical water velocity at (t, x, z): the fz input, brought there to first order
+        with its gradient when its stamps say it was taken elsewhere or at another time (a Jacobi
+        master); as given in our master, or without stamps or gradient."""
+        speed = abs(self.v) + abs(self.fz) + abs(self.u) + abs(self.logic.s.M)
+        off = sampling.offset(t, x, z, self.t_sample, self.x_sample, self.z_sample,
+                              2.0 * self._dt, speed)
+        if off is None or off == (0.0, 0.0, 0.0):
+            return self.fz
+        dx, dz, dt = off
+        return self.fz + self.dfz_dx * dx + self.dfz_dz * dz + self.dfz_dt * dt
+
     def advance(self, t, dt):
+        self._dt = dt
         self.logic.advance(t, dt, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.x_right,
                            self._heard["left"], self._heard["right"], self._sample(dt))
         self.failure = self.logic.failure
@@ -94,11 +111,14 @@ class Controller(Slave):
         x, z, v, xl, vl, xr, vr = (self.x, self.z, self.v, self.x_left, self.v_left, self.x_right,
                                    self.v_right)
         late = self._time - self._t_in
+        fz = self._fz_at(self._t_in, x, z)
         if late != 0.0:
             # inputs set before the last step (a Jacobi master): the state they describe, brought
-            # to this FMU's time to first order (own depth rate: the flow plus the last command)
-            x, z, v = x + v * late, z + (self.fz + self.u) * late, v + self.a * late
+            # to this FMU's time to first order (own depth rate: the flow plus the last command),
+            # and fz to where that puts the drifter
+            x, z, v = x + v * late, z + (fz + self.u) * late, v + self.a * late
             xl, vl = xl + vl * late, vl + self.a_left * late
             xr, vr = xr + vr * late, vr + self.a_right * late
+            fz = self._fz_at(self._time, x, z)
         self.u, self.w, self.e = self.logic.command(
-            self._time, x, z, v, self.a, self.fz, xl, vl, self.a_left, xr, vr, self.a_right)
+            self._time, x, z, v, self.a, fz, xl, vl, self.a_left, xr, vr, self.a_right)
