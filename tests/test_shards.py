@@ -118,13 +118,14 @@ def test_a_sharded_run_records_what_one_process_records(fmus, one_process, case,
 
 
 def test_an_estimation_failure_is_reported_as_by_one_process(fmus):
-    """A wave too weak to measure: every estimator fails at ~620 s (the stop rule's "failed");
-    each reason is read from the instance in its own shard."""
+    """A wave too weak to measure: every estimator fails at ~610-620 s (the stop rule's "failed";
+    the first, at 611 s, are drifters 3 and 4, which start nearest their first depth); each
+    reason is read from the instance in its own shard."""
     m = dataclasses.replace(estimating(), wave=dataclasses.replace(estimating().wave, alpha=1e-6),
                             simulation=dataclasses.replace(estimating().simulation, step=1.0,
                                                            stop_time=1000.0))
     one = cosim.simulate(m, fmus)
-    assert one.error.startswith("estimation failed") and "drifter 7: wave too weak" in one.error
+    assert one.error.startswith("estimation failed") and "drifter 3: wave too weak" in one.error
     many = cosim.simulate(m, fmus, processes=2)
     assert_same_run(one, many)
     no_shard_processes_left()
