@@ -92,6 +92,10 @@ class Slave(Fmi2Slave):
         self._keys = self._homes = None  # per value reference: key, and the dict holding it
         self._time = 0.0
         self._stale = True  # outputs not yet recomputed for the current inputs, time and state
+        # until initialisation ends, a get sees the parameters set so far (FMI 2.0: outputs in
+        # Initialization Mode follow them; fmpy's FMU container copies its connections there)
+        self._initialised = False
+        self._unstarted = False  # set since start() last took the parameters
 
     # -- declaring -----------------------------------------------------------------------------
     def parameter(self, name, start, description, unit=None, minimum=None, maximum=None,
@@ -207,9 +211,15 @@ class Slave(Fmi2Slave):
         """Integrate internal state from t to t + dt (inputs held)."""
 
     def exit_initialization_mode(self):
+        self._initialised = True
+        self._restart()
+
+    def _restart(self) -> None:
+        """Take the parameters (start()) and mark the outputs stale."""
         self.start()
         self._stale = True
         self._tables()  # start() may have routed variables to the model's objects
+        self._unstarted = False
 
     def start(self) -> None:
         """Take the parameters: called once when initialisation ends."""
@@ -236,8 +246,20 @@ class Slave(Fmi2Slave):
         for vr, value in zip(vrs, values):
             homes[vr][keys[vr]] = value
         self._stale = True
+        if not self._initialised:
+            self._unstarted = True
+
+    def set_integer(self, vrs, values):
+        super().set_integer(vrs, values)
+        self._unstarted = self._unstarted or not self._initialised
+
+    def set_boolean(self, vrs, values):
+        super().set_boolean(vrs, values)
+        self._unstarted = self._unstarted or not self._initialised
 
     def get_real(self, vrs):
+        if self._unstarted:
+            self._restart()
         if self._stale and not self._derived.isdisjoint(vrs):
             self.refresh()
             self._stale = False

@@ -155,13 +155,19 @@ def _progress(enabled: bool, mission: Mission):
         yield update
 
 
-def export(mission, directory: str | Path, fmus: str | Path | None = None) -> Path:
-    """Write the mission as an SSP 1.0 archive plus its FMUs into ``directory``; the archive."""
+def export(mission, directory: str | Path, fmus: str | Path | None = None,
+           fmu: bool = False) -> Path:
+    """Write the mission as an SSP 1.0 archive plus its FMUs into ``directory``; the archive.
+    With ``fmu=True``: the whole mission as one co-simulation FMU instead; its path."""
     from . import build as fmu_build
     from . import ssp
 
     mission = _mission(mission)
     built = fmu_build.ensure_built(Path(fmus) if fmus else fmu_build.DEFAULT_DIR)
+    if fmu:
+        from . import fmu_export
+
+        return fmu_export.export_fmu(mission, Path(directory), built)
     archive = ssp.export(mission, Path(directory), built)
     errors = ssp.validate(ssp.read_ssd(archive))
     if errors:  # our bug, not the caller's input

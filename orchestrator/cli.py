@@ -562,6 +562,8 @@ def cmd_export(args) -> int:
     ssp.check_name(mission)
     fmus = _fmus(args)
     blocks = _check_blocks(mission, fmus)
+    if args.fmu:
+        return _export_fmu(mission, Path(args.dir), fmus, blocks)
     directory = OutputDir(args.dir)
     try:
         archive = ssp.export(mission, Path(args.dir), fmus, blocks=blocks)
@@ -579,6 +581,28 @@ def cmd_export(args) -> int:
     print(f"{mission.name}: {archive} (SSP 1.0, {len(mission.drifters)} drifters, "
           f"{3 * len(mission.drifters)} components; run it at step {sim.step:g} s to "
           f"{sim.n_steps * sim.step:g} s, parameter set '{ssp.PARAMETER_SET}'; docs/ssp.md)")
+    return 0
+
+
+def _export_fmu(mission, directory: Path, fmus, blocks) -> int:
+    """``export --fmu``: the mission as one co-simulation FMU (orchestrator/fmu_export.py)."""
+    from . import fmu_export
+    from .outdir import OutputDir
+
+    out = OutputDir(str(directory))
+    try:
+        path = fmu_export.export_fmu(mission, directory, fmus, blocks=blocks)
+    except BaseException as exc:
+        if _classify(exc)[0] == EXIT_BAD_INPUT:
+            out.abandon()
+        raise
+    finally:
+        out.release()
+    sim = mission.simulation
+    print(f"{mission.name}: {path} (one co-simulation FMU, fmpy's container: "
+          f"{len(mission.drifters)} drifters, {3 * len(mission.drifters)} instances; fixed step "
+          f"{sim.step:g} s, communication steps must be multiples of it; stop "
+          f"{sim.n_steps * sim.step:g} s; `fmpy simulate {path.name}`; docs/ssp.md)")
     return 0
 
 
@@ -703,9 +727,14 @@ def parser() -> argparse.ArgumentParser:
     sp.add_argument("--dest", default=str(fmu_build.DEFAULT_DIR), help="output directory")
     sp.set_defaults(func=cmd_build)
 
-    sp = sub.add_parser("export", help="write the mission as an SSP 1.0 archive plus its FMUs")
+    sp = sub.add_parser("export", help="write the mission as an SSP 1.0 archive plus its FMUs, "
+                                       "or (--fmu) as one co-simulation FMU")
     mission_args(sp)
-    sp.add_argument("dir", help="output directory (gets <name>.ssp and the three FMUs)")
+    sp.add_argument("dir", help="output directory (gets <name>.ssp and the three FMUs, or "
+                                "<name>.fmu with --fmu)")
+    sp.add_argument("--fmu", action="store_true",
+                    help="write the whole mission as one co-simulation FMU (fmpy's FMU "
+                         "container holding every block and connection) instead of SSP")
     sp.add_argument("--fmu-dir", help="directory of the FMUs (default: build/fmus, built if needed)")
     sp.set_defaults(func=cmd_export)
 
