@@ -2,8 +2,8 @@
 FMU container (``fmpy.container_fmu``), so a tool that imports FMUs but not SSP gets the fleet as
 one block (``drifters export MISSION DIR --fmu``).
 
-The container (fmpy 0.3.32, its ``container_fmu`` binary, written in Rust) runs the instances in one process
-with a fixed internal step: it steps every instance, then copies the connections one by one,
+The container (fmpy 0.3.32, its ``container_fmu`` binary, written in Rust) runs the instances
+in one process with a fixed internal step: it steps every instance, then copies the connections,
 getting each source right before setting its destination, in the order they are listed.  We list
 them in our master's call order (``orchestrator/system.py``): the vehicles' positions to the
 oceans, the flow to the vehicles, everything the controllers read, the commands.  So every value
