@@ -1,9 +1,10 @@
-"""Does a mission give the same answer whoever runs it?  Our master, fmpy.ssp and ecos on one export.
+"""Does a mission give the same answer whoever runs it?  Our master, fmpy.ssp, ecos, one FMU.
 
-    python benchmarks/tool_agreement.py [MISSION] [--step H] [--stop T] [--tools fmpy,ecos]
+    python benchmarks/tool_agreement.py [MISSION] [--step H] [--stop T] [--tools fmpy,ecos,fmu]
 
-Exports MISSION (default examples/fig2.toml, the whole mission with estimation) as SSP, runs it in
-our master (until every drifter has surfaced) and in each tool to the mission's stop time, and
+Exports MISSION (default examples/fig2.toml, the whole mission with estimation) as SSP and as one
+FMU (export --fmu), runs it in our master (until every drifter has surfaced) and in each tool
+(fmpy.ssp and ecos on the SSP, fmpy.simulate_fmu on the one FMU) to the mission's stop time, and
 prints per tool: the worst estimate errors against the true wave (alpha, k, omega relative; phi
 in rad), the meeting point (mean final x) and its gap to ours, the final spread, and max |z|.
 Not a test (the tests hold CI-sized versions of it: tests/test_ssp_export.py); docs/ssp.md
@@ -23,7 +24,7 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from orchestrator import build, cosim, mission, ssp, ssp_tools  # noqa: E402
+from orchestrator import build, cosim, fmu_export, mission, ssp, ssp_tools  # noqa: E402
 
 
 def errors(w, alpha, k, omega, phi) -> dict:
@@ -38,7 +39,8 @@ def main(argv=None) -> int:
     ap.add_argument("mission", nargs="?", default=str(ROOT / "examples" / "fig2.toml"))
     ap.add_argument("--step", type=float)
     ap.add_argument("--stop", type=float)
-    ap.add_argument("--tools", default="fmpy,ecos")
+    ap.add_argument("--tools", default="fmpy,ecos,fmu",
+                    help="fmpy (fmpy.ssp), ecos (ecospy), fmu (the one-FMU export in fmpy)")
     args = ap.parse_args(argv)
     m = mission.load(args.mission)
     sim = m.simulation
@@ -55,7 +57,12 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as out:
         archive = ssp.export(m, out, fmus)
         for tool in args.tools.split(","):
-            run = {"fmpy": ssp_tools.run_fmpy, "ecos": ssp_tools.run_ecos}[tool](archive, h, stop)
+            if tool == "fmu":
+                one = fmu_export.export_fmu(m, out, fmus)
+                run = ssp_tools.run_one_fmu(one, h, stop)
+            else:
+                run = {"fmpy": ssp_tools.run_fmpy, "ecos": ssp_tools.run_ecos}[tool](archive, h,
+                                                                                    stop)
             c = run.controllers
             rows.append((run.tool, run.t, run.x, run.z,
                          errors(w, c["alpha_hat"], c["k_hat"], c["omega_hat"], c["phi_hat"])))

@@ -116,6 +116,26 @@ def run_fmpy(ssp_path: str | Path, step: float, stop_time: float) -> ToolRun:
                    np.array([rows[f"{v}.z"] for v in vehicles]).T)
 
 
+def run_one_fmu(fmu_path: str | Path, step: float, stop_time: float) -> ToolRun:
+    """Simulate the one-FMU export (orchestrator/fmu_export.py) with fmpy.simulate_fmu, one
+    communication step per fixed step of the container."""
+    from fmpy import read_model_description, simulate_fmu
+
+    md = read_model_description(str(fmu_path), validate=False)
+    names = {v.name.split(".")[0] for v in md.modelVariables if "." in v.name}
+    vehicles, ctrls = _vehicles(names), _vehicles(names, "ctrl")
+    with fmi.folded_sys_path(keep_added=False):
+        n = int(round(stop_time / step))
+        rows = simulate_fmu(str(fmu_path), stop_time=n * step, output_interval=step)
+    last = rows[-1]
+    return ToolRun("one FMU", step, float(last["time"]),
+                   np.array([last[f"{v}.x"] for v in vehicles]),
+                   np.array([last[f"{v}.z"] for v in vehicles]),
+                   {s: np.array([last[f"{c}.{s}"] for c in ctrls]) for s in _CONTROLLER_OUTPUTS},
+                   np.array([rows[f"{v}.x"] for v in vehicles]).T,
+                   np.array([rows[f"{v}.z"] for v in vehicles]).T)
+
+
 def tbb_library() -> Path | None:
     """libtbb.so.12 as installed by the tbb wheel (in <prefix>/lib), or None."""
     for base in {sys.prefix, sys.base_prefix, *sys.path}:
