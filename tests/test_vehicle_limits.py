@@ -27,7 +27,10 @@ def drifters(*args):
 # --- missions without the new keys run exactly as before ----------------------------------------
 
 # tests/data/today_*.csv: the records of these runs made by the code before u_max and tau existed
-# (commit "Merge main (Redesign) into sea"), written to the CSV's 10 significant digits
+# (commit "Merge main (Redesign) into sea"), written to the CSV's 10 significant digits; fig2's
+# re-recorded with issue 11.2's documented correction (docs/ssp.md): the estimator knows its first
+# depth from the start height (z_start) and heads for it from t = 0, so u at t = 0 is the
+# depth-keeping command (co-simulation and reference alike), no longer -fz
 TODAY = [("fig2", "run", []), ("fig2", "reference", []),
          ("fig3", "run", ["--set", "mission.estimate=false"]),
          ("fig3", "reference", ["--set", "mission.estimate=false"])]
