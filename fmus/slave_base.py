@@ -18,7 +18,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variab
 
 from pythonfmu.default_experiment import DefaultExperiment
 
-from .model import signals
+from .model import sampling, signals
 from .model.settings import DEPTH_MAX, DEPTH_MIN
 
 # unit name -> SI base-unit exponents (FMI 2.0 UnitDefinitions)
@@ -92,6 +92,10 @@ class Slave(Fmi2Slave):
         self._keys = self._homes = None  # per value reference: key, and the dict holding it
         self._time = 0.0
         self._stale = True  # outputs not yet recomputed for the current inputs, time and state
+        # until initialisation ends, a get sees the parameters set so far (FMI 2.0: outputs in
+        # Initialization Mode follow them; fmpy's FMU container copies its connections there)
+        self._initialised = False
+        self._unstarted = False  # set since start() last took the parameters
 
     # -- declaring -----------------------------------------------------------------------------
     def parameter(self, name, start, description, unit=None, minimum=None, maximum=None,
@@ -128,12 +132,29 @@ class Slave(Fmi2Slave):
             self.input(sig.name, start, f"probe {sig.description}", sig.unit)
         for sig in (*signals.FLOW, *signals.GRADIENT):
             self.output(sig.name, f"{sig.description} at (x, z, t)", sig.unit)
+        for sig in signals.SAMPLE:  # optional in the contract: the sample's own stamps
+            self.output(sig.name, f"{sig.description} (this FMU's time, its x, z inputs)", sig.unit)
+
+    def stamp_probe(self):
+        """The ocean's flow outputs are at its current time and its position inputs: say so."""
+        self.t_sample, self.x_sample, self.z_sample = self._time, self.x, self.z
 
     def gradient_inputs(self):
         """The vehicle's optional inputs: the flow's partial derivatives at the drifter (0 when
         nothing is connected: the water velocity is then held over the step)."""
         for sig in signals.GRADIENT:
             self.input(sig.name, 0.0, f"{sig.description} at the drifter", sig.unit)
+        self.sample_inputs("the flow inputs")
+
+    def sample_inputs(self, what):
+        """Optional inputs: where and when ``what`` were sampled (unconnected: taken as fresh)."""
+        for sig in signals.SAMPLE:
+            self.input(sig.name, sampling.NO_STAMP, f"{sig.description}: stamp of {what}",
+                       sig.unit)
+
+    def recover_input(self):
+        """Optional input: the recovery model (fmus/model/sampling.recovered)."""
+        self.input(signals.RECOVER.name, 0.0, signals.RECOVER.description, signals.RECOVER.unit)
 
     def engine_parameters(self):
         """The buoyancy engine's limits, shared by the vehicle slaves (vehicle.engine_step)."""
@@ -190,9 +211,15 @@ class Slave(Fmi2Slave):
         """Integrate internal state from t to t + dt (inputs held)."""
 
     def exit_initialization_mode(self):
+        self._initialised = True
+        self._restart()
+
+    def _restart(self) -> None:
+        """Take the parameters (start()) and mark the outputs stale."""
         self.start()
         self._stale = True
         self._tables()  # start() may have routed variables to the model's objects
+        self._unstarted = False
 
     def start(self) -> None:
         """Take the parameters: called once when initialisation ends."""
@@ -219,8 +246,20 @@ class Slave(Fmi2Slave):
         for vr, value in zip(vrs, values):
             homes[vr][keys[vr]] = value
         self._stale = True
+        if not self._initialised:
+            self._unstarted = True
+
+    def set_integer(self, vrs, values):
+        super().set_integer(vrs, values)
+        self._unstarted = self._unstarted or not self._initialised
+
+    def set_boolean(self, vrs, values):
+        super().set_boolean(vrs, values)
+        self._unstarted = self._unstarted or not self._initialised
 
     def get_real(self, vrs):
+        if self._unstarted:
+            self._restart()
         if self._stale and not self._derived.isdisjoint(vrs):
             self.refresh()
             self._stale = False

@@ -4,7 +4,7 @@ The mission logic is fmus/model/autonomy.py; this class only binds FMI variables
 """
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Variability, String
 
-from ..model import autonomy, link, signals
+from ..model import autonomy, link, sampling, signals
 from ..model.settings import PARAMETERS, Settings
 from ..slave_base import Slave
 
@@ -37,8 +37,18 @@ class Controller(Slave):
             for sig, start in zip(signals.MESSAGE, (link.NOT_SENT, 0.0)):
                 self.input(signals.neighbour_input(sig.name, side), start,
                            f"{side} neighbour's link: {sig.description}", sig.unit)
+        # optional: the flow sample fz came with (the water velocity fx and its stamps), so the
+        # estimator takes one consistent sample whoever runs the blocks (fmus/model/sampling.py)
+        self.input(signals.FLOW[0].name, 0.0, f"{signals.FLOW[0].description} of the flow sample",
+                   signals.FLOW[0].unit)
+        self.sample_inputs("fx and fz")
+        # optional: fz's partial derivatives, to bring a stale fz to the controller's own instant
+        for sig in signals.GRADIENT[3:]:
+            self.input(sig.name, 0.0, f"{sig.description} of the flow sample", sig.unit)
         for sig in signals.CONTROL:
             self.output(sig.name, sig.description, sig.unit)
+        self.output(signals.RECOVER.name, signals.RECOVER.description, signals.RECOVER.unit,
+                    derived=False)
         for sig in signals.BROADCAST:
             self.output(sig.name, f"{sig.description} (to the neighbours)", sig.unit,
                         derived=False)  # written by advance(), not refresh()
@@ -48,6 +58,8 @@ class Controller(Slave):
                                       initial=Fmi2Initial.exact,
                                       description="why the estimation failed (empty if it did not)"))
         self.logic = None
+        self._t_in = 0.0  # this FMU's time when its inputs were last set
+        self._dt = 0.0  # the last communication step
         self.start()
 
     def start(self):
@@ -56,18 +68,66 @@ class Controller(Slave):
         for name in autonomy.BROADCAST:
             self.route(name, vars(self.logic.broadcast))
         self.failure = self.logic.failure
+        self.recover = self.logic.recover
+        self._last_sample = sampling.NO_STAMP
+
+    def set_real(self, vrs, values):
+        super().set_real(vrs, values)
+        self._t_in = self._time
+
+    def _sample(self, dt):
+        """The estimator's sample: None (the own signals: the flow was taken here and now, or
+        carries no stamp), the stamped flow sample, or () if it is not new or not this drifter's."""
+        if self.t_sample <= sampling.NO_STAMP:
+            return None
+        speed = abs(self.v) + abs(self.fz) + abs(self.u) + abs(self.logic.s.M)
+        off = sampling.offset(self._t_in, self.x, self.z, self.t_sample, self.x_sample,
+                              self.z_sample, 2.0 * dt, speed)
+        if off is None or self.t_sample <= self._last_sample:
+            return ()
+        self._last_sample = self.t_sample
+        if off[0] == 0.0 and off[1] == 0.0 and abs(off[2]) <= 1e-9 * max(1.0, abs(self._t_in)):
+            return None  # taken at the own instant: the own signals (bit for bit as before)
+        return (self.t_sample, self.x_sample, self.z_sample, self.fx, self.fz)
+
+    def _fz_at(self, t, x, z):
+        """The vertical water velocity at (t, x, z): the fz input, brought there to first order
+        with its gradient when its stamps say it was taken elsewhere or at another time (a Jacobi
+        master); as given in our master, or without stamps or gradient."""
+        speed = abs(self.v) + abs(self.fz) + abs(self.u) + abs(self.logic.s.M)
+        off = sampling.offset(t, x, z, self.t_sample, self.x_sample, self.z_sample,
+                              2.0 * self._dt, speed)
+        if off is None or off == (0.0, 0.0, 0.0):
+            return self.fz
+        dx, dz, dt = off
+        return self.fz + self.dfz_dx * dx + self.dfz_dz * dz + self.dfz_dt * dt
 
     def advance(self, t, dt):
+        self._dt = dt
         stamps = ((self.t_sent_left, self.v_left, self.a_left, self.t_sent_right, self.v_right,
                    self.a_right) if self.logic.s.links else None)
         self.logic.advance(t, dt, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.x_right,
-                           self._heard["left"], self._heard["right"], stamps=stamps)
+                           self._heard["left"], self._heard["right"], self._sample(dt),
+                           stamps=stamps)
         self.failure = self.logic.failure
+        self.recover = self.logic.recover
 
     def refresh(self):
         if self.logic is None:
             return
+        x, z, v, xl, vl, xr, vr = (self.x, self.z, self.v, self.x_left, self.v_left, self.x_right,
+                                   self.v_right)
+        late = self._time - self._t_in
+        fz = self._fz_at(self._t_in, x, z)
+        if late != 0.0:
+            # inputs set before the last step (a Jacobi master): the state they describe, brought
+            # to this FMU's time to first order (own depth rate: the flow plus the last command),
+            # and fz to where that puts the drifter
+            x, z, v = x + v * late, z + (fz + self.u) * late, v + self.a * late
+            if not self.logic.s.links:  # over links their send times say how old they are
+                xl, vl = xl + vl * late, vl + self.a_left * late
+                xr, vr = xr + vr * late, vr + self.a_right * late
+            fz = self._fz_at(self._time, x, z)
         self.u, self.w, self.e = self.logic.command(
-            self._time, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.v_left,
-            self.a_left, self.x_right, self.v_right, self.a_right, self.t_sent_left,
-            self.t_sent_right)
+            self._time, x, z, v, self.a, fz, xl, vl, self.a_left, xr, vr, self.a_right,
+            self.t_sent_left, self.t_sent_right)
