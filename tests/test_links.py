@@ -214,11 +214,14 @@ def test_a_mission_without_links_wires_none_and_opens_none(fmus):
     m = mission.from_table({k: v for k, v in SHORT.items() if k != "link"})
     sysm = system.build(m)
     assert {inst.role for inst in sysm.instances} == set(system.ROLES)
-    assert len(sysm.schedule) == 10 and sysm.record_after == 5
+    assert not any(name.startswith("link") for p in sysm.schedule + sysm.prologue
+                   for name, _ in p.calls)
     assert system.LINK not in cosim.blocks_for(m, fmus)  # never opened nor checked
     ml = mission.from_table(SHORT)
     sl = system.build(ml)
     links = [inst for inst in sl.instances if inst.role == system.LINK]
+    # two more phases (set and get the links), before the record point
+    assert len(sl.schedule) == len(sysm.schedule) + 2 and sl.record_after == sysm.record_after + 2
     assert len(links) == 2 * (len(ml.drifters) - 1)
     assert len({inst.parameters["stream"] for inst in links}) == len(links)
     # every neighbour input of every controller is fed by a link, none directly
