@@ -158,8 +158,8 @@ class DrifterLogic:
         b.estimated_L, b.estimated_R = chain(self.phase >= CONSENSUS, left.estimated_L,
                                              right.estimated_R, s.has_left, s.has_right)
         if self.phase == ESTIMATE:  # the estimator's samples come through the sensor model
-            if sample is None:
-                self._estimate(t, *self.sensors.measure(x, z, v, a, fz))
+            if sample is None or self.nav is not None:  # [sensors]: the sensed state, not
+                self._estimate(t, *self.sensors.measure(x, z, v, a, fz))  # the probe's truth
             elif sample:
                 t_s, x_s, z_s, fx_s, fz_s = sample
                 # the sample's water velocity as the own sensors give it: v for (3), v + a/c for (2)
