@@ -211,8 +211,8 @@ def _fig2_at_sea(*extra):
 def test_fig2_with_noisy_fixes_and_depth_still_rendezvouses_and_surfaces_together():
     """1 m fixes every 10 s, 0.2 m depth noise (a pressure sensor's ~0.1 % of 100 m + waves):
     the four drifters meet (a spread of 5 m counts as met: the filter's ~0.5 m errors) and
-    surface together.  Measured (seed 7, step 0.5 s): met at 932 s, surfaced at 939 s with a
-    spread of 1.3 m; without sensing (tolerance 5 m): met at 890 s, surfaced at 896 s, 1.0 m."""
+    surface together.  Measured (seed 7, step 0.5 s): met at 891 s, surfaced at 898 s with a
+    spread of 0.54 m (seed 0: 939 s, 1.34 m); without sensing: surfaced at 896 s, 1.03 m."""
     r = reference.simulate(_fig2_at_sea("simulation.step=0.5"))
     assert r.error is None
     assert np.all(r.final["phase"] == 4)  # every drifter done, at the surface
