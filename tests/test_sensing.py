@@ -17,7 +17,6 @@ from fmus.model import navigation, vehicle, wave
 from orchestrator import mission as mission_mod, reference, system
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-DATA = ROOT / "tests" / "data"
 FIG2R = ROOT / "examples" / "fig2_rendezvous.toml"
 FIG2S = ROOT / "examples" / "fig2_sensing.toml"  # fig2_rendezvous, surfacing, with AT_SEA
 FIG2_WAVE = (10.0, 2 * math.pi / 50, 2 * math.pi / 50, 0.0)  # alpha, k, omega, phi; H = 100 m
@@ -32,19 +31,22 @@ def drifters(*args):
 
 # --- without sensing nothing changes -------------------------------------------------------------
 
-@pytest.mark.parametrize("command", ["run", "reference"])
-def test_an_idle_sensors_table_records_exactly_what_fig2_did(tmp_path, fmus, command):
-    """tests/data/today_fig2_*.csv are the records of the code before [sensors] existed; a table
-    that turns nothing on (no fixes, exact depth, only a seed and the filter's tuning) changes
-    nothing, bit for bit (test_vehicle_limits holds the same records without the table)."""
-    fmu_dir = ["--fmu-dir", pathlib.Path(fmus["drifter"]).parent] if command == "run" else []
-    res = drifters(command, ROOT / "examples" / "fig2.toml", "--out", tmp_path, *fmu_dir,
-                   "--set", "simulation.stop_time=40", "--set", "simulation.record_interval=0.5",
-                   "--set", "sensors.seed=3", "--set", "sensors.model_error=0.5")
-    assert res.returncode == 0, res.stderr
-    source = "cosim" if command == "run" else "reference"
-    assert (tmp_path / "trajectories.csv").read_text() == \
-        (DATA / f"today_fig2_{source}.csv").read_text()
+def test_an_idle_sensors_table_builds_the_system_it_did_without_one():
+    """Missions without [sensors] record exactly what they did before it existed
+    (test_vehicle_limits holds Fig. 2's and Fig. 3's records, co-simulation and reference); a
+    table that turns nothing on (no fixes, exact depth: only a seed and the filter's tuning) gives
+    every block the same parameters, so the same records, and no controller a navigation."""
+    from fmus.model import autonomy
+
+    for name in ("fig2.toml", "fig3.toml"):
+        plain = mission_mod.load(ROOT / "examples" / name)
+        idle = mission_mod.load(ROOT / "examples" / name,
+                                overrides=["sensors.seed=3", "sensors.model_error=0.5"])
+        a, b = system.build(plain), system.build(idle)
+        assert [(i.name, i.parameters) for i in a.instances] == \
+            [(i.name, i.parameters) for i in b.instances]
+        for pos, i in enumerate(idle.order):
+            assert autonomy.DrifterLogic(system.controller_settings(idle, pos, i)).nav is None
 
 
 def test_without_sensors_the_controller_gets_no_navigation():
