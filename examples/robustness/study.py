@@ -4,8 +4,8 @@
         [--laws paper relative] [--models lagrangian drag] [--out results/robustness]
 
 One factor at a time around an "at sea" baseline (position fixes of 1 m every 10 s, range error
-0.1 m, acoustic links with 2 s delay, a message every 4 s, 20 % loss, a buoyancy engine of
-u_max = 0.3 m/s and Fig. 2's wave), for each rendezvous law and each drifter model: every level
+0.1 m, acoustic links with 2 s delay, a message every 4 s, 20 % loss, Fig. 2's vehicle and
+wave: u_max = M = 10 m/s, as the paper's gains assume), for each rendezvous law and each drifter model: every level
 of the factor is a grid point of one sweep file, each run with ``--seeds`` random draws of the
 wave's phase and of the sensors' and links' seeds.  The sweep files are written next to this
 script (``sweeps/``: each can be re-run alone with `drifters sweep`), the results go to
@@ -37,7 +37,7 @@ SUCCESS_RATE = 0.95  #: the envelope: levels where a law succeeds in at least th
 #: the baseline's values of every factor (what "at sea" means here)
 BASELINE = {
     "sensors.position_sigma": 1.0, "link.range_sigma": 0.1, "link.delay": 2.0,
-    "link.loss": 0.2, "drifter.u_max": 0.3, "wave.alpha": 10.0,
+    "link.loss": 0.2, "drifter.u_max": 10.0, "wave.alpha": 10.0,
 }
 #: factor -> (levels, label with unit); the baseline's value is among the levels
 FACTORS = {
@@ -45,7 +45,7 @@ FACTORS = {
     "link.range_sigma": ([0.0, 0.1, 0.5, 1.0, 3.0], "range error [m]"),
     "link.delay": ([0.0, 2.0, 5.0, 10.0, 20.0], "link delay [s]"),
     "link.loss": ([0.0, 0.2, 0.4, 0.6, 0.8], "message loss [1]"),
-    "drifter.u_max": ([0.05, 0.1, 0.3, 1.0, 10.0], "largest vertical speed u_max [m/s]"),
+    "drifter.u_max": ([0.3, 1.0, 2.0, 5.0, 10.0], "largest vertical speed u_max [m/s]"),
     "wave.alpha": ([2.5, 5.0, 10.0, 20.0], "wave alpha (amplitude) [m2/s]"),
 }
 LAWS = ("paper", "relative")
