@@ -73,6 +73,11 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
         *(v for side in signals.SIDES for v in _signals(
             _SIDE, "input", rename=lambda n, side=side: signals.neighbour_input(n, side),
             prefix=f"{side} neighbour's ")),
+        # a link's (or range sensor's) send time and range: what the relative laws read
+        *(v for side in signals.SIDES for v in _signals(
+            signals.MESSAGE, "input", required=False,
+            rename=lambda n, side=side: signals.neighbour_input(n, side),
+            prefix=f"{side} neighbour's link: ")),
         *_signals(signals.CONTROL[:1], "output"),
         *_signals(signals.CONTROL[1:], "output", required=False),
         # the Settings' encoding: optional, a controller takes those it has

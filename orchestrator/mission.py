@@ -13,7 +13,7 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from fmus.model import dispersion, vehicle
+from fmus.model import dispersion, relative, vehicle
 
 from . import fleet as fleet_mod
 from .site import Site, SiteError, parse_metadata, parse_site
@@ -58,6 +58,9 @@ class Controller:
     C: float = 0.45  #: depth-law convergence rate [1/s]
     M: float = 20.0  #: bound on the depth-rate command [m/s]
     epsilon: float = 0.1  #: margin of the theorems' conditions
+    #: the rendezvous law: "paper" ((9)/(14) on absolute positions), "relative" (ranges and the
+    #: wave phase read from the water, no position) or "switching" (ranges only); docs/relative_law.md
+    law: str = "paper"
 
 
 REFERENCE_CONTROL = ("sampled", "continuous")
@@ -216,6 +219,17 @@ RANGES: dict[str, Range] = {
     "drifters[i].v": Range(-10.0, 10.0, "m/s", "initial horizontal velocity"),
 }
 MAX_FLOW_SPEED = 10.0  #: [m/s] the fastest flow a wave may have (alpha * max(pi/H, k))
+#: The keys that take one of a few names, checked before anything starts like RANGES (and listed
+#: with them in docs/mission_ranges.md): key -> (choices, what they mean)
+CHOICES: dict[str, tuple[tuple[str, ...], str]] = {
+    "drifter.model": (tuple(vehicle.MODELS), "first-order Lagrangian (3) or linear drag (2)"),
+    "controller.law": (tuple(relative.LAWS), "the paper's (9)/(14) on absolute positions; "
+                       "relative: ranges and the wave phase read from the water, no position; "
+                       "switching: ranges only (docs/relative_law.md)"),
+    "simulation.reference_control": (REFERENCE_CONTROL, "the reference's commands held over "
+                                     "the step or re-evaluated at every RK4 stage"),
+    "simulation.coupling": (COUPLING, "the flow extrapolated along the path over a step, or held"),
+}
 
 
 def _show(value, limit: int = 40) -> str:
@@ -242,6 +256,10 @@ def ranges_markdown() -> str:
             "exit code 2.", "",
             "| key | range | unit | note |", "|---|---|---|---|"]
     rows += [f"| `{k}` | {r.text()} | {r.unit} | {r.why} |" for k, r in RANGES.items()]
+    rows += ["", "Keys that take one of a few names:", "", "| key | one of | note |",
+             "|---|---|---|"]
+    rows += [f"| `{k}` | {', '.join(f'`{c}`' for c in choices)} | {why} |"
+             for k, (choices, why) in CHOICES.items()]
     rows += ["", "The size of the work is estimated before a run starts (FMU steps, records, the",
              "missions of a sweep; `orchestrator/limits.py`); beyond the limits below the run is",
              "refused with the estimate in the message unless `--allow-long` is given.", ""]
@@ -363,6 +381,9 @@ def _validate(m: Mission) -> None:
                            f"{1 / (1 + m.controller.epsilon):.4g} so |w| < 1 (why: `drifters guide "
                            f"mission`, controller), "
                            f"got {m.controller.A!r}")
+    if m.controller.law not in CHOICES["controller.law"][0]:
+        raise MissionError(f"controller.law: expected one of {list(CHOICES['controller.law'][0])}, "
+                           f"got {_show(m.controller.law)}")
     s = m.simulation
     if s.reference_control not in REFERENCE_CONTROL:
         raise MissionError(f"simulation.reference_control: expected one of "

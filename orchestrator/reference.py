@@ -9,6 +9,11 @@ as in the co-simulation.  The commands are either held over the step (``referenc
 co-simulation is its coupling error alone) or re-evaluated at every stage from the current state
 (``"continuous"``: the paper's continuous-time loop, so the difference also holds the sampling of
 the controller).
+
+A drifter on a relative law (``[controller] law``, fmus/model/relative.py) gets the signed ranges
+to its neighbours at t (exact: ``x_neighbour - x_self``, sent at t) and, once its estimation is
+over, NaN for every absolute signal (its own x, v, a and the neighbours'): a single read of a
+position would poison its command, so a finite run shows the law never reads one.
 """
 from __future__ import annotations
 
@@ -17,7 +22,7 @@ import math
 import numpy as np
 
 
-from fmus.model import autonomy, vehicle, wave
+from fmus.model import autonomy, relative, vehicle, wave
 from .mission import Mission
 from .system import controller_settings
 from .observers.recorder import Recorder
@@ -109,9 +114,27 @@ class ReferenceStepper:
         x, z, v, a, fz = (q.tolist() for q in (x, z, v, a, fz))
         out = np.empty((3, self.n))
         for i, (logic, l, r) in enumerate(zip(self.logic, self.left.tolist(), self.right.tolist())):
-            out[:, i] = logic.command(t, x[i], z[i], v[i], a[i], fz[i], x[l], v[l], a[l],
-                                      x[r], v[r], a[r])
+            if logic.observer is None:
+                out[:, i] = logic.command(t, x[i], z[i], v[i], a[i], fz[i], x[l], v[l], a[l],
+                                          x[r], v[r], a[r])
+            else:
+                out[:, i] = logic.command(t, *self.relative_view(logic, i, t, x, z, v, a, fz),
+                                          ranges=self.ranges(t, x, i))
         return out
+
+    @staticmethod
+    def relative_view(logic, i, t, x, z, v, a, fz):
+        """What a relative-law drifter is handed besides its ranges: z and fz, and NaN for every
+        absolute signal (own x, v, a; the neighbours' x, v, a) once its estimation is over."""
+        if logic.phase == autonomy.ESTIMATE:  # Lemma 4.2 times displacements: it needs x
+            return x[i], z[i], v[i], a[i], fz[i], *(math.nan,) * 6
+        return math.nan, z[i], math.nan, math.nan, fz[i], *(math.nan,) * 6
+
+    def ranges(self, t, x, i):
+        """(range_left, t_sent_left, range_right, t_sent_right) of line position i at t: the
+        signed offsets x_neighbour - x_i, measured now (no link)."""
+        l, r = max(i - 1, 0), min(i + 1, self.n - 1)
+        return x[l] - x[i], t, x[r] - x[i], t
 
     def rhs(self, t, x, z, vs, uw=None):
         """Rates of (x, z, v), and of the engine's speed uw when tau > 0."""
@@ -146,9 +169,17 @@ class ReferenceStepper:
         """Every drifter's logic takes its samples at t; neighbours' broadcasts are one step old."""
         before = [autonomy.Broadcast(**vars(lg.broadcast)) for lg in self.logic]
         n = self.n
+        xs = x.tolist()
         for i, logic in enumerate(self.logic):
             l, r = max(i - 1, 0), min(i + 1, n - 1)
-            logic.advance(t, h, x[i], z[i], v[i], a[i], fz[i], x[l], x[r], before[l], before[r])
+            if logic.observer is None:
+                logic.advance(t, h, x[i], z[i], v[i], a[i], fz[i], x[l], x[r], before[l],
+                              before[r])
+            else:
+                xi, zi, vi, ai, fzi, xl, _, _, xr, _, _ = self.relative_view(
+                    logic, i, t, xs, z.tolist(), v.tolist(), a.tolist(), fz.tolist())
+                logic.advance(t, h, xi, zi, vi, ai, fzi, xl, xr, before[l], before[r],
+                              ranges=self.ranges(t, xs, i))
         if self.sampled:
             self.held_u = self.commands(t, x, z, v, a, fz)[0]
 

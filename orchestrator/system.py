@@ -19,9 +19,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 
-from fmus.model import autonomy, sensors, signals
+from fmus.model import autonomy, relative, sensors, signals
 from fmus.model.settings import SEED_MAX, Settings
-from .mission import Mission
+from .mission import Mission, MissionError
 
 OCEAN, VEHICLE, CONTROLLER = "wave_field", "drifter", "controller"
 ROLES = (OCEAN, VEHICLE, CONTROLLER)
@@ -81,7 +81,8 @@ def controller_settings(mission: Mission, position: int, index: int) -> Settings
                     estimate=plan.estimate, surface=plan.surface, alpha=w.alpha, k=w.k,
                     omega=w.omega, phi=w.phi, z1=plan.z1, z2=plan.z2, noise=plan.noise,
                     seed=(plan.seed * 100003 + index) % (SEED_MAX + 1),
-                    scales=tuple(scales[name] for name in sensors.SIGNALS))
+                    scales=tuple(scales[name] for name in sensors.SIGNALS),
+                    law=relative.LAWS[c.law])
 
 
 def engine_parameters(dm) -> dict:
@@ -105,6 +106,15 @@ def build(mission: Mission) -> System:
     flow = (*sig.names(sig.FLOW),
             *(sig.GRADIENT_NAMES if mission.simulation.coupling == "extrapolated" else ()))
     u = sig.COMMAND.name
+    # a relative law reads no absolute signal: its x, v, a and the neighbours' stay unconnected
+    # (own x, v, a only while it estimates the wave: Lemma 4.2 times displacements)
+    paper = mission.controller.law == "paper"
+    own = sig.OWN if paper or mission.plan.estimate else sig.RELATIVE_OWN
+    neighbour = sig.NEIGHBOUR if paper else ()
+    if not paper:
+        raise MissionError(f"controller.law = {mission.controller.law!r}: the co-simulation "
+                           f"takes its ranges from the link blocks (issue 12.4), not there yet; "
+                           f"`drifters reference` runs it")
     instances, connections = [], []
     for pos, i in enumerate(order):
         start = mission.drifters[i]
@@ -121,13 +131,13 @@ def build(mission: Mission) -> System:
             wire((vehicle, var), (ocean, var))
         for var in flow:  # the gradient if both sides have it
             wire((ocean, var), (vehicle, var))
-        for var in sig.names(sig.OWN):  # own state from the vehicle, fz from the ocean
+        for var in sig.names(own):  # own state from the vehicle, fz from the ocean
             wire((vehicle if var in state else ocean, var), (ctrl, var))
         for side, npos, heard in (("left", pos - 1, autonomy.FROM_LEFT),
                                   ("right", pos + 1, autonomy.FROM_RIGHT)):
             if 0 <= npos < n:
                 _, their_vehicle, their_ctrl = names(order[npos])
-                for var in sig.names(sig.NEIGHBOUR):
+                for var in sig.names(neighbour):
                     wire((their_vehicle, var), (ctrl, sig.neighbour_input(var, side)))
                 for var in heard:
                     wire((their_ctrl, var), (ctrl, sig.neighbour_input(var, side)))

@@ -4,7 +4,7 @@ The mission logic is fmus/model/autonomy.py; this class only binds FMI variables
 """
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Variability, String
 
-from ..model import autonomy, signals
+from ..model import autonomy, relative, signals
 from ..model.settings import PARAMETERS, Settings
 from ..slave_base import Slave
 
@@ -33,6 +33,11 @@ class Controller(Slave):
                 self.input(signals.neighbour_input(name, side), start,
                            f"{side} neighbour's {broadcast[name].description}", broadcast[name].unit)
                 self.route(signals.neighbour_input(name, side), vars(self._heard[side]), name)
+            # optional: the held message's send time and the range measured with it (a link
+            # block's outputs); the relative laws read these instead of any position
+            for sig, start in zip(signals.MESSAGE, (relative.NOT_SENT, 0.0)):
+                self.input(signals.neighbour_input(sig.name, side), start,
+                           f"{side} neighbour's link: {sig.description}", sig.unit)
         for sig in signals.CONTROL:
             self.output(sig.name, sig.description, sig.unit)
         for sig in signals.BROADCAST:
@@ -53,9 +58,13 @@ class Controller(Slave):
             self.route(name, vars(self.logic.broadcast))
         self.failure = self.logic.failure
 
+    def ranges(self):
+        """(range, t_sent) of the left and right neighbour: what the relative laws read."""
+        return self.range_left, self.t_sent_left, self.range_right, self.t_sent_right
+
     def advance(self, t, dt):
         self.logic.advance(t, dt, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.x_right,
-                           self._heard["left"], self._heard["right"])
+                           self._heard["left"], self._heard["right"], ranges=self.ranges())
         self.failure = self.logic.failure
 
     def refresh(self):
@@ -63,4 +72,4 @@ class Controller(Slave):
             return
         self.u, self.w, self.e = self.logic.command(
             self._time, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.v_left,
-            self.a_left, self.x_right, self.v_right, self.a_right)
+            self.a_left, self.x_right, self.v_right, self.a_right, ranges=self.ranges())

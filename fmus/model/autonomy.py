@@ -22,9 +22,10 @@ Everything a drifter learns about the others comes from its two line-graph neigh
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
-from . import consensus, control, sensors, vehicle
+from . import consensus, control, relative, sensors, vehicle
 from .estimation import estimator
 from .settings import Settings
 
@@ -93,6 +94,9 @@ class DrifterLogic:
         self.met_since = None
         self.z_hold = None
         self.sensors = sensors.Sensors(s.noise, s.seed, dict(zip(sensors.SIGNALS, s.scales)))
+        # law = relative / switching: the ranges and the local wave phase (fmus/model/relative.py)
+        self.observer = relative.Observer() if s.law != relative.PAPER else None
+        self.switching = relative.SwitchingState() if s.law == relative.SWITCHING else None
         if s.estimate:
             self.phase = ESTIMATE
             self.estimator = estimator.WaveEstimator(s.H, s.model, s.cd_over_m, s.z1, s.z2)
@@ -103,10 +107,15 @@ class DrifterLogic:
         self.broadcast.phase = self.phase
 
     # -- the vertical command at time t (pure) -------------------------------------------------
-    def command(self, t, x, z, v, a, fz, xl, vl, al, xr, vr, ar):
+    def command(self, t, x, z, v, a, fz, xl, vl, al, xr, vr, ar, ranges=None):
         """(u, w, e) at t: u is the vertical speed through the water, never more than the
-        vehicle's u_max (Settings.M is already capped by it)."""
-        u, w, e = self._command(t, x, z, v, a, fz, xl, vl, al, xr, vr, ar)
+        vehicle's u_max (Settings.M is already capped by it).  ``ranges`` = (range_left,
+        t_sent_left, range_right, t_sent_right): what the relative laws read instead of x, v, a
+        and the neighbours' x, v, a (which they never touch)."""
+        if self.observer is not None and self.phase == RENDEZVOUS:
+            u, w, e = self._relative_command(t, z, fz, ranges)
+        else:
+            u, w, e = self._command(t, x, z, v, a, fz, xl, vl, al, xr, vr, ar)
         if self.s.u_max is not None:
             u = vehicle.engine_command(u, self.s.u_max)
         return u, w, e
@@ -128,10 +137,36 @@ class DrifterLogic:
             target = z
         return control.depth_keeping_command(z, target, fz, s.keep_gain, s.M), 0.0, 0.0
 
+    def _sides(self, ranges):
+        """((present, range, t_sent) left, (...) right) for relative.Observer."""
+        rl, tl, rr, tr = ranges if ranges is not None else (0.0, relative.NOT_SENT) * 2
+        return (self.s.has_left, rl, tl), (self.s.has_right, rr, tr)
+
+    def _relative_command(self, t, z, fz, ranges):
+        """law = relative / switching in the rendezvous phase: no absolute position read."""
+        s, ob = self.s, self.observer
+        alpha, k, omega, _ = self.params  # phi is meaningless without x: never used
+        sides = self._sides(ranges)
+        R, R_dot, R_ddot, heard = ob.range_sum(t, sides)
+        if not heard:  # a neighbour not heard from yet: keep the depth, wait for its range
+            return control.depth_keeping_command(z, z, fz, s.keep_gain, s.M), 0.0, 0.0
+        if self.switching is not None:
+            return relative.switching_outputs(self.switching.layer_at(t), s.A, s.C, s.M, s.H, z, fz, R,
+                                              s.model, s.cd_over_m, R_dot)
+        _, theta = ob.local_phase(t, z, fz, s.H, alpha, k, omega)
+        # phase not known yet (the first step, or at the surface): w = 0, towards mid-depth
+        sin_t, cos_t = (0.0, 0.0) if theta is None else (math.sin(theta), math.cos(theta))
+        return relative.relative_outputs(s.model, s.A, s.C, s.M, s.H, alpha, k, omega,
+                                         s.cd_over_m, z, fz, sin_t, cos_t, R, R_dot, R_ddot)
+
     # -- the decisions at the end of a step ----------------------------------------------------
-    def advance(self, t, h, x, z, v, a, fz, xl, xr, left: Broadcast, right: Broadcast) -> None:
-        """Take the step's samples (all at t) and the neighbours' broadcasts; decide for t + h."""
+    def advance(self, t, h, x, z, v, a, fz, xl, xr, left: Broadcast, right: Broadcast,
+                ranges=None) -> None:
+        """Take the step's samples (all at t) and the neighbours' broadcasts; decide for t + h.
+        ``ranges`` as in ``command`` (the relative laws)."""
         s, b = self.s, self.broadcast
+        if self.observer is not None:
+            self._observe(t, z, fz, ranges)
         b.count_L = left.count_L + 1.0 if s.has_left else 0.0
         b.count_R = right.count_R + 1.0 if s.has_right else 0.0
         n = int(round(b.count_L + b.count_R)) + 1
@@ -142,7 +177,7 @@ class DrifterLogic:
         elif self.phase == CONSENSUS:
             self._consensus(t, left, right)
         elif self.phase == RENDEZVOUS:
-            self._rendezvous(t, h, n, x, xl, xr, left, right)
+            self._rendezvous(t, h, n, x, xl, xr, left, right, ranges)
         elif self.phase == SURFACE and z >= 0.0:
             self._enter(DONE, t)
         b.phase = self.phase
@@ -186,11 +221,28 @@ class DrifterLogic:
             self._publish_estimate()
             self._enter(RENDEZVOUS, t)
 
-    def _rendezvous(self, t, h, n, x, xl, xr, left: Broadcast, right: Broadcast) -> None:
+    def _observe(self, t, z, fz, ranges) -> None:
+        """The relative laws' samples of t: the local phase (once the wave is known) and ranges;
+        the switching law decides its layer for the next step."""
+        s, ob = self.s, self.observer
+        wave = None if self.params is None else self.params[:3]
+        sides = self._sides(ranges)
+        if self.switching is not None and self.phase == RENDEZVOUS:
+            R, R_dot, _, heard = ob.range_sum(t, sides)
+            if heard:
+                self.switching.update(t, R, R_dot, relative.switch_dwell(s.A, s.C))
+        ob.record(t, z, fz, s.H, wave, sides)
+
+    def _rendezvous(self, t, h, n, x, xl, xr, left: Broadcast, right: Broadcast,
+                    ranges=None) -> None:
         s, b = self.s, self.broadcast
         if not s.surface:
             return
-        gap = max(abs(x - xl) if s.has_left else 0.0, abs(x - xr) if s.has_right else 0.0)
+        if self.observer is None:
+            gap = max(abs(x - xl) if s.has_left else 0.0, abs(x - xr) if s.has_right else 0.0)
+        else:  # the ranges, brought to t; a neighbour not heard from yet is not met
+            gaps = self.observer.gaps(t, self._sides(ranges))
+            gap = math.inf if gaps is None else max(gaps, default=0.0)
         # the spread is at most the sum of the N - 1 gaps along the line: gaps below
         # tolerance / (N - 1) everywhere guarantee the fleet's spread is below the tolerance
         if gap < s.tolerance / max(1, n - 1):

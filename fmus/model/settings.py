@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from .relative import LAWS, PAPER
 from .sensors import SIGNALS as SENSED
 from .vehicle import DRAG, LAGRANGIAN, NO_LIMIT
 
@@ -45,6 +46,9 @@ class Settings:
     #: the vehicle's largest vertical speed through the water [m/s]; every command is clipped to
     #: it (None: no limit; FMU encoding vehicle.NO_LIMIT = 0)
     u_max: float | None = None
+    #: the rendezvous law (relative.LAWS): PAPER (9)/(14) on absolute positions, RELATIVE on
+    #: ranges and the local wave phase, SWITCHING on ranges only (docs/relative_law.md)
+    law: int = PAPER
     keep_gain: float = 0.5  #: depth keeping: dz/dt = -keep_gain (z - z_target) [1/s] (not a parameter)
 
     @property
@@ -130,6 +134,10 @@ PARAMETERS = (
     Parameter("seed", "integer", None, "seed of the simulated sensor noise", 0, SEED_MAX),
     Parameter("u_max", "real", "m/s", "the vehicle's largest vertical speed through the water "
               "(0: no limit); every command is clipped to it", 0.0),
+    Parameter("law", "integer", None, "rendezvous law: 0 = the paper's (9)/(14) on absolute "
+              "positions; 1 = relative: ranges and the wave phase read from fz, no position "
+              "(docs/relative_law.md); 2 = switching: ranges only, change layer when the gaps grow",
+              min(LAWS.values()), max(LAWS.values())),
     *(Parameter(f"scale_{name}", "real", unit,
                 f"scale of the {name} signal for the noise model (docs/estimation.md)", 0.0)
       for name, unit in zip(SENSED, ("m", "m", "m/s", "m/s", "m/s2"))),

@@ -58,6 +58,14 @@ BROADCAST = tuple(Signal(f.name, _BROADCAST_UNITS.get(f.name, "1"), f"broadcast:
                   for f in fields(Broadcast))
 ESTIMATES = tuple(s.name for s in BROADCAST if s.name.endswith("_hat"))  #: recorded per drifter
 
+# --- what a link (or a range sensor) tells a controller of one neighbour besides its signals ----
+T_SENT = Signal("t_sent", "s", "send time of the held message (-1e300 before the first arrived)")
+RANGE = Signal("range", "m", "measured range at the send time: the signed along-wave offset "
+               "x_sender - x_receiver plus the range error")
+MESSAGE = (T_SENT, RANGE)
+#: what a controller on a relative law reads of itself (fmus/model/relative.py): no x, v, a
+RELATIVE_OWN = (POSITION[1], FLOW[1])
+
 
 def neighbour_input(name: str, side: str) -> str:
     """The controller input carrying a neighbour's signal: ``x_left``, ``t_surface_right``."""

@@ -1,0 +1,91 @@
+"""The measured comparison of docs/relative_law.md: the paper's law, the relative law and the
+switching law on the same missions, in the monolithic reference (which hands a relative-law
+controller NaN for every position once its estimation is over).
+
+    python examples/relative_law_report.py [--quick] [--cosim]
+
+prints the markdown table (a few minutes; --quick: Fig. 2 and the three-drifter Fig. 3 only;
+--cosim: also the co-simulation of each mission, for the relative laws).
+"""
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from orchestrator import cosim, mission as mission_mod, reference  # noqa: E402
+
+LAWS = ("paper", "relative", "switching")
+
+
+def variant(path, label, drifters=None, **sections):
+    table = mission_mod.read_table(path)
+    if drifters is not None:
+        table["drifters"] = table["drifters"][:drifters]
+    for section, values in sections.items():
+        table[section] = {**table.get(section, {}), **values}
+    return label, table
+
+
+MISSIONS = [
+    variant(ROOT / "examples" / "fig2_rendezvous.toml", "Fig. 2 (fig2_rendezvous.toml)"),
+    variant(ROOT / "examples" / "fig3.toml", "Fig. 3 (fig3.toml, wave given, no surfacing)",
+            mission={"estimate": False, "surface": False},
+            simulation={"step": 0.5, "stop_time": 8000.0, "record_interval": 2.0}),
+    variant(ROOT / "examples" / "fig3.toml", "Fig. 3, first three drifters (the CI test's)",
+            drifters=3, mission={"estimate": False, "surface": False},
+            simulation={"step": 1.0, "reference_substeps": 2, "stop_time": 2500.0,
+                        "record_interval": 10.0, "tolerance": 0.5}),
+    variant(ROOT / "examples" / "sea" / "shelf.toml", "shelf (sea/shelf.toml, whole mission)"),
+]
+QUICK = (0, 2)
+
+
+def row(label, law, source, res, wall):
+    s = res.summary()
+    x = res["x"]
+    order = np.argsort(x[0])
+    gaps = np.diff(x[:, order], axis=1)
+    met = s["t_rendezvous_s"]
+    before = res.t < met if met is not None else np.ones(len(res.t), bool)
+    crossed = float(gaps[before].min()) if before.any() else float("nan")
+    meet = s["meeting_point"] or {}
+    surf = (f"{s['t_surfaced_s']:.0f} s, {s['surface_spread_m']:.3g} m" if s["surfaced"]
+            else "-")
+    t_rv = "-" if met is None else f"{met:.0f} s"
+    return (f"| {label} | {law} | {source} | {t_rv} | {s['spread_m']:.3g} m | "
+            f"({meet.get('x', float('nan')):.2f}, {meet.get('z', float('nan')):.2f}) | "
+            f"{'yes' if crossed > 0 else f'no ({crossed:.3g} m)'} | {surf} | {wall:.0f} s |")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--cosim", action="store_true")
+    args = ap.parse_args(argv)
+    print("| mission | law | run | spread < tolerance from | final spread | meeting point (x, z) "
+          "| order kept before | surfaced (time, spread) | wall |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for j, (label, table) in enumerate(MISSIONS):
+        if args.quick and j not in QUICK:
+            continue
+        for law in LAWS:
+            t = {**table, "controller": {**table["controller"], "law": law}}
+            m = mission_mod.from_table(t, f"{label} {law}")
+            runs = [("reference", reference.simulate)]
+            if args.cosim and law != "paper":
+                runs.append(("co-simulation", cosim.simulate))
+            for source, sim in runs:
+                t0 = time.perf_counter()
+                res = sim(m)
+                print(row(label, law, source, res, time.perf_counter() - t0), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,237 @@
+"""The relative-distance law ([controller] law = "relative", issue 12.5; docs/relative_law.md):
+the phase read from the water, a controller that never reads a position, rendezvous on the Fig. 2
+and Fig. 3 set-ups, and the paper's law unchanged bit for bit."""
+import hashlib
+import json
+import math
+import pathlib
+import random
+
+import numpy as np
+import pytest
+from hypothesis import given, settings as hyp_settings, strategies as st
+
+from fmus.model import autonomy, relative, wave
+from fmus.model.settings import Settings
+from orchestrator import cosim, mission as mission_mod, reference
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+BITS = ROOT / "tests" / "data" / "paper_law_bits.json"
+
+
+# --- the paper's law: missions without `law` record exactly what they did ----------------------
+
+# tests/data/paper_law_bits.json: sha256 of the float64 records (x, z, v, u, w, e) of 30 s of these
+# missions, made by the code before `law` existed (commit 1424b80), and the final x in hex
+BIT_RUNS = {"fig2_rendezvous": [], "fig2": [], "fig3": ["mission.estimate=false"]}
+BIT_COMMON = ["simulation.stop_time=30", "simulation.record_interval=0.5"]
+
+
+def records_digest(res) -> str:
+    h = hashlib.sha256()
+    for name in ("x", "z", "v", "u", "w", "e"):
+        h.update(np.ascontiguousarray(res[name], dtype="<f8").tobytes())
+    return h.hexdigest()
+
+
+@pytest.mark.parametrize("name", BIT_RUNS)
+@pytest.mark.parametrize("source", ["reference", "cosim"])
+def test_the_paper_law_records_bit_for_bit_what_it_did_before_law_existed(fmus, name, source):
+    expected = json.loads(BITS.read_text())[f"{name}/{source}"]
+    m = mission_mod.load(EXAMPLES / f"{name}.toml", BIT_COMMON + BIT_RUNS[name])
+    assert m.controller.law == "paper"  # the default
+    res = reference.simulate(m) if source == "reference" else cosim.simulate(m, fmus)
+    assert [float(v).hex() for v in res["x"][-1]] == expected["x_final"]
+    assert records_digest(res) == expected["sha256"]
+
+
+# --- the phase, read from the water -------------------------------------------------------------
+
+def lagrangian_path(x, z, t, u, dt, n, H, alpha, k, omega, phi):
+    """A Lagrangian drifter (3) moving up at u through the water, by n RK4 steps of dt."""
+    def rate(x, z, t):
+        fx, fz = wave.flow(x, z, t, H, alpha, k, omega, phi)
+        return fx, fz + u
+    for _ in range(n):
+        k1 = rate(x, z, t)
+        k2 = rate(x + dt / 2 * k1[0], z + dt / 2 * k1[1], t + dt / 2)
+        k3 = rate(x + dt / 2 * k2[0], z + dt / 2 * k2[1], t + dt / 2)
+        k4 = rate(x + dt * k3[0], z + dt * k3[1], t + dt)
+        x += dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+        z += dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+        t += dt
+    return x, z, t
+
+
+@hyp_settings(max_examples=60, deadline=None)
+@given(H=st.floats(20, 500), alpha=st.floats(0.1, 20), wavelength=st.floats(30, 2000),
+       period=st.floats(40, 4000), phi=st.floats(-10, 10), x0=st.floats(-500, 500),
+       depth=st.floats(0.1, 0.9), t0=st.floats(0, 5000), u=st.floats(-0.05, 0.05))
+def test_the_phase_sine_from_fz_and_its_rate_is_the_true_one_at_any_depth(
+        H, alpha, wavelength, period, phi, x0, depth, t0, u):
+    """sin(theta) = (dc/dt + k U d (1 - c^2)) / omega on a Lagrangian path, c = fz/(alpha k S):
+    also where the drifter outruns the wave (k U |d| > omega), where the sign of dc/dt alone
+    would be wrong."""
+    k, omega = 2 * math.pi / wavelength, 2 * math.pi / period
+    if alpha * max(math.pi / H, k) > 5.0:  # no faster flow than the missions allow
+        alpha = 5.0 / max(math.pi / H, k)
+    z0 = -depth * H
+    # the fastest rates along the path: of theta (omega + k U) and of d ((pi/H) alpha k)
+    dt = 1e-3 / (omega + k * alpha * math.pi / H + math.pi / H * alpha * k)
+    xa, za, ta = lagrangian_path(x0, z0, t0, u, dt, 1, H, alpha, k, omega, phi)
+    xb, zb, tb = lagrangian_path(xa, za, ta, u, dt, 2, H, alpha, k, omega, phi)
+    xm, zm, tm = lagrangian_path(xa, za, ta, u, dt, 1, H, alpha, k, omega, phi)
+    cs = []
+    for x, z, t in ((xa, za, ta), (xb, zb, tb)):
+        d = math.cos(math.pi * z / H)
+        if math.sqrt(1 - d * d) < relative.S_MIN:
+            return  # unobservable there, by design
+        cs.append(relative.phase_cosine(wave.flow(x, z, t, H, alpha, k, omega, phi)[1], d, alpha, k))
+    theta = k * xm - omega * tm + phi
+    dm = math.cos(math.pi * zm / H)
+    c = relative.phase_cosine(wave.flow(xm, zm, tm, H, alpha, k, omega, phi)[1], dm, alpha, k)
+    assert c == pytest.approx(math.cos(theta), abs=1e-9)
+    s = relative.phase_sine(c, (cs[1] - cs[0]) / (tb - ta), dm, alpha, k, omega, H)
+    assert s == pytest.approx(math.sin(theta), abs=1e-4)
+
+
+def test_where_the_drifter_outruns_the_wave_the_rate_of_c_has_the_wrong_sign_and_the_law_knows():
+    H, alpha, k, omega = 100.0, 10.0, 2 * math.pi / 100, 2 * math.pi / 1000  # Fig. 3's wave
+    d = math.cos(math.pi * -20.0 / H)  # z = -20 m: k U d = 2.5 omega
+    theta = 0.7
+    c, s = math.cos(theta), math.sin(theta)
+    c_dot = -s * (k * alpha * math.pi / H * d * s - omega)  # d cos(theta)/dt along the path
+    assert c_dot * s < 0  # sgn(dc/dt) alone would put the flow on the wrong side
+    assert relative.phase_sine(c, c_dot, d, alpha, k, omega, H) == pytest.approx(s, rel=1e-12)
+
+
+# --- the controller never reads a position ------------------------------------------------------
+
+def relative_settings(**kw):
+    base = dict(law=relative.RELATIVE, estimate=False, surface=True, tolerance=0.5,
+                dwell_time=5.0, A=0.3, C=0.2, M=10.0)
+    return Settings(**{**base, **kw})
+
+
+def drive_logic(settings, absolute, steps=400, h=0.1):
+    """One drifter in Fig. 2's wave with neighbours at made-up ranges; ``absolute(i)`` gives the
+    absolute signals it is handed at step i (x, v, a and the neighbours' x, v, a)."""
+    logic = autonomy.DrifterLogic(settings)
+    H, alpha, k, omega, phi = 100.0, 10.0, 2 * math.pi / 50, 2 * math.pi / 50, 0.0
+    x, z, out = 3.0, -30.0, []
+    for i in range(steps):
+        t = i * h
+        fx, fz = wave.flow(x, z, t, H, alpha, k, omega, phi)
+        ranges = (-5.0 + 0.01 * i, t, 7.0 - 0.02 * i, t)
+        xs, v, a, xl, vl, al, xr, vr, ar = absolute(i)
+        u, w, e = logic.command(t, xs, z, v, a, fz, xl, vl, al, xr, vr, ar, ranges=ranges)
+        out.append((u, w, e, logic.phase))
+        logic.advance(t, h, xs, z, v, a, fz, xl, xr, autonomy.Broadcast(), autonomy.Broadcast(),
+                      ranges=ranges)
+        x, z = x + fx * h, min(0.0, max(-H, z + (fz + u) * h))
+    return out
+
+
+def test_a_relative_controller_given_nan_or_garbage_positions_and_a_wrong_phi_acts_the_same():
+    nan = drive_logic(relative_settings(), lambda i: (math.nan,) * 9)
+    rng = random.Random(4)
+    garbage = drive_logic(relative_settings(phi=2.5),
+                          lambda i: tuple(rng.uniform(-1e6, 1e6) for _ in range(9)))
+    assert all(math.isfinite(q) for row in nan for q in row[:3])
+    assert nan == garbage
+    assert any(row[1] != 0.0 for row in nan)  # it did steer (w moved off mid-depth)
+
+
+def test_the_paper_controller_does_read_positions():
+    """The check above can fail: the paper's law given NaN positions commands NaN."""
+    paper = drive_logic(Settings(estimate=False), lambda i: (math.nan,) * 9, steps=3)
+    assert all(math.isnan(row[0]) for row in paper)
+
+
+def test_the_controller_fmu_on_the_relative_law_reads_ranges_and_no_position():
+    from source_harness import SourceHarness
+
+    s = relative_settings()
+    outputs = []
+    for fill in (math.nan, 1234.5):
+        with SourceHarness("controller", **s.to_parameters()) as h:
+            h.set(**{name: fill for name in ("x", "v", "a", "x_left", "v_left", "a_left",
+                                             "x_right", "v_right", "a_right")})
+            rows = []
+            for i in range(30):
+                h.set(z=-30.0 + 0.1 * i, fz=0.5 * math.cos(0.1 * i), range_left=-4.0,
+                      range_right=6.0 - 0.01 * i, t_sent_left=h.t, t_sent_right=h.t)
+                rows.append(h.get("u", "w", "e"))
+                h.step(0.1)
+            outputs.append(rows)
+    assert outputs[0] == outputs[1]
+    assert all(math.isfinite(q) for row in outputs[0] for q in row)
+    assert any(row[1] != 0.0 for row in outputs[0])
+
+
+# --- rendezvous with no absolute position: Fig. 2 and Fig. 3 -------------------------------------
+
+def shortened(name, law, drifters=None, **simulation):
+    table = mission_mod.read_table(EXAMPLES / f"{name}.toml")
+    if drifters is not None:
+        table["drifters"] = table["drifters"][:drifters]
+    table["controller"]["law"] = law
+    table["mission"] = {**table.get("mission", {}), "estimate": False, "surface": False}
+    table["simulation"].update(simulation)
+    return mission_mod.from_table(table, f"{name}_{law}")
+
+
+def test_relative_law_rendezvouses_on_fig2_with_no_position_input():
+    """Fig. 2's set-up (examples/fig2_rendezvous.toml) at a 0.5 s step to 1200 s (shortened from
+    0.1 s and 1500 s); the reference hands the controllers NaN for every position."""
+    m = shortened("fig2_rendezvous", "relative", step=0.5, stop_time=1200.0, tolerance=0.5)
+    res = reference.simulate(m)
+    s = res.summary()
+    assert s["t_rendezvous_s"] is not None and s["t_rendezvous_s"] < 1000.0
+    assert s["spread_m"] < 0.05
+    x, z = res["x"][-1], res["z"][-1]
+    assert 0.0 < x.mean() < 80.0  # inside the initial range (Lemma 5.1)
+    assert np.all(np.abs(z + 50.0) < 2.0)  # at mid-depth (chatter ~ H C h / 2 pi = 1.6 m)
+
+
+def test_relative_law_rendezvouses_on_fig3_with_no_position_input():
+    """Fig. 3's wave, drag vehicles, gains and first three drifters (shortened: three of five, 1 s
+    step with 2 RK4 substeps, 1500 s)."""
+    m = shortened("fig3", "relative", drifters=3, step=1.0, reference_substeps=2,
+                  stop_time=1500.0, record_interval=10.0, tolerance=0.5)
+    res = reference.simulate(m)
+    s = res.summary()
+    assert s["t_rendezvous_s"] is not None and s["t_rendezvous_s"] < 1300.0
+    assert s["spread_m"] < 0.05
+    assert 1.0 < res["x"][-1].mean() < 50.0
+
+
+# --- the switching law's memory ------------------------------------------------------------------
+
+def test_the_switching_law_flips_only_when_the_gaps_grow_and_never_within_its_dwell():
+    sw = relative.SwitchingState()
+    sw.update(0.0, R=5.0, R_dot=-1.0, dwell=3.0)
+    sw.update(1.0, R=5.0, R_dot=1.0, dwell=3.0)  # growing, but within the dwell
+    assert sw.layer_at(1.5) == 1.0
+    sw.update(4.0, R=5.0, R_dot=-1.0, dwell=3.0)  # shrinking: stay
+    assert sw.layer_at(4.5) == 1.0
+    sw.update(5.0, R=-5.0, R_dot=-1.0, dwell=3.0)  # |R| growing after the dwell: flip after t
+    assert sw.layer_at(5.0) == 1.0 and sw.layer_at(5.1) == -1.0
+
+
+# --- the mission key -----------------------------------------------------------------------------
+
+def test_an_unknown_law_is_one_line_naming_the_key_and_the_choices():
+    table = mission_mod.read_table(EXAMPLES / "fig2_rendezvous.toml")
+    table["controller"]["law"] = "absolute"
+    with pytest.raises(mission_mod.MissionError) as err:
+        mission_mod.from_table(table)
+    msg = str(err.value)
+    assert msg.startswith("controller.law:") and "relative" in msg and "\n" not in msg
+
+
+@pytest.mark.parametrize("law", sorted(relative.LAWS))
+def test_the_law_travels_through_the_fmu_parameters(law):
+    s = Settings(law=relative.LAWS[law])
+    assert Settings.from_parameters(s.to_parameters()).law == relative.LAWS[law]
