@@ -20,6 +20,21 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from orchestrator import cosim, mission as mission_mod, reference  # noqa: E402
+from orchestrator.observers.recorder import Recorder  # noqa: E402
+from orchestrator.run import drive  # noqa: E402
+
+
+class UnsignedRanges(reference.ReferenceStepper):
+    """What an acoustic range gives: |x_j - x_i|, the sign taken from the side (the left
+    neighbour assumed at smaller x): the experiment of "A range is unsigned"."""
+
+    def ranges(self, t, x, i):
+        rl, tl, rr, tr = super().ranges(t, x, i)
+        return -abs(rl), tl, abs(rr), tr
+
+
+def unsigned(m):
+    return drive(m, UnsignedRanges(m), Recorder(m, "reference, unsigned ranges"))
 
 LAWS = ("paper", "relative", "switching")
 
@@ -45,6 +60,7 @@ MISSIONS = [
     variant(ROOT / "examples" / "sea" / "shelf.toml", "shelf (sea/shelf.toml, whole mission)"),
 ]
 QUICK = (0, 2)
+UNSIGNED = (0, 1)  #: where the relative law is also run on unsigned ranges
 
 
 def row(label, law, source, res, wall):
@@ -68,17 +84,21 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--cosim", action="store_true")
+    ap.add_argument("--only", type=int, nargs="*", help="mission numbers to run (0-based)")
+    ap.add_argument("--laws", nargs="*", default=LAWS, choices=LAWS)
     args = ap.parse_args(argv)
     print("| mission | law | run | spread < tolerance from | final spread | meeting point (x, z) "
           "| order kept before | surfaced (time, spread) | wall |")
     print("|---|---|---|---|---|---|---|---|---|")
     for j, (label, table) in enumerate(MISSIONS):
-        if args.quick and j not in QUICK:
+        if (args.quick and j not in QUICK) or (args.only is not None and j not in args.only):
             continue
-        for law in LAWS:
+        for law in args.laws:
             t = {**table, "controller": {**table["controller"], "law": law}}
             m = mission_mod.from_table(t, f"{label} {law}")
             runs = [("reference", reference.simulate)]
+            if law == "relative" and j in UNSIGNED:
+                runs.append(("reference, unsigned ranges", unsigned))
             if args.cosim and law != "paper":
                 runs.append(("co-simulation", cosim.simulate))
             for source, sim in runs:
