@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from . import consensus, control, relative, sensors, vehicle
+from . import consensus, control, navigation, relative, sensors, vehicle
 from .estimation import estimator
 from .settings import Settings
 
@@ -105,6 +105,13 @@ class DrifterLogic:
             self.params = tuple(s.wave)
             self._publish_estimate()
         self.broadcast.phase = self.phase
+        self.nav = None  # [sensors]: the own position from fixes and a filter, a noisy depth
+        if s.position_period > 0.0 or s.depth_sigma > 0.0:
+            self.nav = navigation.Navigation(
+                s.model, s.cd_over_m, s.H, s.position_sigma, s.position_period, s.depth_sigma,
+                s.sensors_seed, s.nav_q_free, s.nav_q_model,
+                v_sigma=s.scales[sensors.SIGNALS.index("v")], wave=self.params,
+                x_start=s.x_start)
 
     # -- the vertical command at time t (pure) -------------------------------------------------
     def command(self, t, x, z, v, a, fz, xl, vl, al, xr, vr, ar, ranges=None):
@@ -112,6 +119,8 @@ class DrifterLogic:
         vehicle's u_max (Settings.M is already capped by it).  ``ranges`` = (range_left,
         t_sent_left, range_right, t_sent_right): what the relative laws read instead of x, v, a
         and the neighbours' x, v, a (which they never touch)."""
+        if self.nav is not None:  # the controller acts on what its sensors give
+            x, z, v, a = self.nav.sensed(t, x, z, v, a)
         if self.observer is not None and self.phase == RENDEZVOUS:
             u, w, e = self._relative_command(t, z, fz, ranges)
         else:
@@ -165,6 +174,9 @@ class DrifterLogic:
         """Take the step's samples (all at t) and the neighbours' broadcasts; decide for t + h.
         ``ranges`` as in ``command`` (the relative laws)."""
         s, b = self.s, self.broadcast
+        true_x, true_z = x, z
+        if self.nav is not None:  # decisions on the sensed state too
+            x, z, v, a = self.nav.sensed(t, x, z, v, a)
         if self.observer is not None:
             self._observe(t, z, fz, ranges)
         b.count_L = left.count_L + 1.0 if s.has_left else 0.0
@@ -178,9 +190,11 @@ class DrifterLogic:
             self._consensus(t, left, right)
         elif self.phase == RENDEZVOUS:
             self._rendezvous(t, h, n, x, xl, xr, left, right, ranges)
-        elif self.phase == SURFACE and z >= 0.0:
+        elif self.phase == SURFACE and true_z >= 0.0:  # at sea: the antenna's GPS fix says so
             self._enter(DONE, t)
         b.phase = self.phase
+        if self.nav is not None:  # the fix due at t, the prediction to t + h with the wave known
+            self.nav.advance(t, h, true_x, true_z, self.params)
 
     def _enter(self, phase: int, t: float) -> None:
         self.phase_end[self.phase] = t
