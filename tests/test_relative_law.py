@@ -23,7 +23,8 @@ BITS = ROOT / "tests" / "data" / "paper_law_bits.json"
 # --- the paper's law: missions without `law` record exactly what they did ----------------------
 
 # tests/data/paper_law_bits.json: sha256 of the float64 records (x, z, v, u, w, e) of 30 s of these
-# missions, made by the code before `law` existed (commit 1424b80), and the final x in hex
+# missions, made by the code before `law` existed (main at d77dd4c: 1424b80 gave the same for
+# fig2_rendezvous and fig3; the call-order change since moved fig2's), and the final x in hex
 BIT_RUNS = {"fig2_rendezvous": [], "fig2": [], "fig3": ["mission.estimate=false"]}
 BIT_COMMON = ["simulation.stop_time=30", "simulation.record_interval=0.5"]
 
@@ -205,6 +206,14 @@ def test_relative_law_rendezvouses_on_fig3_with_no_position_input():
     assert s["t_rendezvous_s"] is not None and s["t_rendezvous_s"] < 1300.0
     assert s["spread_m"] < 0.05
     assert 1.0 < res["x"][-1].mean() < 50.0
+
+
+def test_until_the_link_blocks_land_the_cosimulation_refuses_a_relative_law_in_one_line():
+    from orchestrator import system
+
+    with pytest.raises(mission_mod.MissionError) as err:
+        system.build(shortened("fig2_rendezvous", "relative"))
+    assert str(err.value).startswith("controller.law = 'relative'") and "\n" not in str(err.value)
 
 
 # --- the switching law's memory ------------------------------------------------------------------

@@ -6,6 +6,7 @@ import math
 import pathlib
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -16,8 +17,8 @@ from fmus.model import navigation, vehicle, wave
 from orchestrator import mission as mission_mod, reference, system
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-DATA = ROOT / "tests" / "data"
 FIG2R = ROOT / "examples" / "fig2_rendezvous.toml"
+FIG2S = ROOT / "examples" / "fig2_sensing.toml"  # fig2_rendezvous, surfacing, with AT_SEA
 FIG2_WAVE = (10.0, 2 * math.pi / 50, 2 * math.pi / 50, 0.0)  # alpha, k, omega, phi; H = 100 m
 AT_SEA = ["sensors.position_sigma=1.0", "sensors.position_period=10.0",
           "sensors.depth_sigma=0.2", "sensors.seed=7"]
@@ -30,19 +31,22 @@ def drifters(*args):
 
 # --- without sensing nothing changes -------------------------------------------------------------
 
-@pytest.mark.parametrize("command", ["run", "reference"])
-def test_an_idle_sensors_table_records_exactly_what_fig2_did(tmp_path, fmus, command):
-    """tests/data/today_fig2_*.csv are the records of the code before [sensors] existed; a table
-    that turns nothing on (no fixes, exact depth, only a seed and the filter's tuning) changes
-    nothing, bit for bit (test_vehicle_limits holds the same records without the table)."""
-    fmu_dir = ["--fmu-dir", pathlib.Path(fmus["drifter"]).parent] if command == "run" else []
-    res = drifters(command, ROOT / "examples" / "fig2.toml", "--out", tmp_path, *fmu_dir,
-                   "--set", "simulation.stop_time=40", "--set", "simulation.record_interval=0.5",
-                   "--set", "sensors.seed=3", "--set", "sensors.model_error=0.5")
-    assert res.returncode == 0, res.stderr
-    source = "cosim" if command == "run" else "reference"
-    assert (tmp_path / "trajectories.csv").read_text() == \
-        (DATA / f"today_fig2_{source}.csv").read_text()
+def test_an_idle_sensors_table_builds_the_system_it_did_without_one():
+    """Missions without [sensors] record exactly what they did before it existed
+    (test_vehicle_limits holds Fig. 2's and Fig. 3's records, co-simulation and reference); a
+    table that turns nothing on (no fixes, exact depth: only a seed and the filter's tuning) gives
+    every block the same parameters, so the same records, and no controller a navigation."""
+    from fmus.model import autonomy
+
+    for name in ("fig2.toml", "fig3.toml"):
+        plain = mission_mod.load(ROOT / "examples" / name)
+        idle = mission_mod.load(ROOT / "examples" / name,
+                                overrides=["sensors.seed=3", "sensors.model_error=0.5"])
+        a, b = system.build(plain), system.build(idle)
+        assert [(i.name, i.parameters) for i in a.instances] == \
+            [(i.name, i.parameters) for i in b.instances]
+        for pos, i in enumerate(idle.order):
+            assert autonomy.DrifterLogic(system.controller_settings(idle, pos, i)).nav is None
 
 
 def test_without_sensors_the_controller_gets_no_navigation():
@@ -199,15 +203,18 @@ def test_the_wave_model_tracks_a_lagrangian_drifter_within_its_covariance():
 # --- the closed loop: Fig. 2 at sea --------------------------------------------------------------
 
 def _fig2_at_sea(*extra):
-    return mission_mod.load(FIG2R, overrides=[*AT_SEA, "mission.surface=true",
-                                              "simulation.tolerance=5.0", *extra])
+    """examples/fig2_sensing.toml: fig2_rendezvous with AT_SEA, surfacing once met within 5 m."""
+    m = mission_mod.load(FIG2S, overrides=list(extra))
+    assert replace(m, name="fig2_rendezvous") == mission_mod.load(
+        FIG2R, overrides=[*AT_SEA, "mission.surface=true", "simulation.tolerance=5.0", *extra])
+    return m
 
 
 def test_fig2_with_noisy_fixes_and_depth_still_rendezvouses_and_surfaces_together():
     """1 m fixes every 10 s, 0.2 m depth noise (a pressure sensor's ~0.1 % of 100 m + waves):
     the four drifters meet (a spread of 5 m counts as met: the filter's ~0.5 m errors) and
-    surface together.  Measured (seed 7, step 0.5 s): met at 932 s, surfaced at 939 s with a
-    spread of 1.3 m; without sensing (tolerance 5 m): met at 890 s, surfaced at 896 s, 1.0 m."""
+    surface together.  Measured (seed 7, step 0.5 s): met at 891 s, surfaced at 898 s with a
+    spread of 0.54 m (seed 0: 939 s, 1.34 m); without sensing: surfaced at 896 s, 1.03 m."""
     r = reference.simulate(_fig2_at_sea("simulation.step=0.5"))
     assert r.error is None
     assert np.all(r.final["phase"] == 4)  # every drifter done, at the surface
@@ -243,3 +250,29 @@ def test_cosimulation_and_reference_draw_the_same_sensing(fmus):
     # measured: dx 4.6e-4 m, dz 3.0e-3 m, another seed 15 m
     assert dx < 0.01 and dz < 0.05, (dx, dz)
     assert seed_dz > 100 * dz
+
+
+@pytest.mark.parametrize("depth_sigma", [0.5, 2.0])
+def test_depth_noise_enters_the_estimators_depth_keeping_as_the_loop_predicts(depth_sigma):
+    """Depth keeping on the measured depth z_m = z + sigma n: with the command held over a step h,
+    e' = (1 - g h) e - g h sigma n per step, so the true depth wanders about the target with the
+    stationary spread sigma sqrt(g h / (2 - g h)) (0.16 sigma for g = 0.5 1/s, h = 0.1 s).  Exact
+    depth would give 0; noise added twice, or to the target too, a different spread."""
+    from fmus.model import autonomy
+    from fmus.model.settings import Settings
+
+    s = Settings(estimate=True, depth_sigma=depth_sigma, sensors_seed=3, z1=-25.0, z2=-35.0)
+    logic = autonomy.DrifterLogic(s)
+    h, z, zs = 0.1, -25.0, []
+    left = right = autonomy.Broadcast()
+    for n in range(6000):
+        t = n * h
+        u, _, _ = logic.command(t, 0.0, z, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        logic.advance(t, h, 0.0, z, 0.0, 0.0, 0.0, 0.0, 0.0, left, right)
+        z += u * h  # still water: dz/dt = u
+        zs.append(z)
+    assert logic.estimator.target_depth() == pytest.approx(-25.0)
+    g = s.keep_gain
+    theory = depth_sigma * math.sqrt(g * h / (2 - g * h))
+    assert np.std(zs[500:]) == pytest.approx(theory, rel=0.1)
+    assert abs(np.mean(zs[500:]) + 25.0) < 0.1 * depth_sigma

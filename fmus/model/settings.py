@@ -15,6 +15,7 @@ from .sensors import SIGNALS as SENSED
 from .vehicle import DRAG, LAGRANGIAN, NO_LIMIT
 
 NO_DEPTH = 0.0  #: FMU encoding of "the estimator chooses the depth" (z = 0 is the surface)
+_DEPTHS = ("z1", "z2", "z_start")  #: depths encoded with NO_DEPTH for None
 DEPTH_MIN, DEPTH_MAX = 1.0, 11000.0  #: water depths [m] a controller accepts (the deepest trench)
 SEED_MAX = 2**31 - 1  #: seeds travel as FMI Integers (32 bits)
 
@@ -39,6 +40,9 @@ class Settings:
     phi: float = 0.0  #: [rad]
     z1: float | None = None  #: estimation depths [m] (None: the estimator chooses)
     z2: float | None = None
+    #: the drifter's start height [m] (None: unknown); the estimator's first depth is on its side
+    #: of mid-depth, so it does not hang on a first sample a master may fill with zeros
+    z_start: float | None = None
     noise: float = 0.0  #: sensor noise on the estimator's samples, a fraction of each scale
     seed: int = 0  #: seed of the sensor noise
     #: scale of each sensed signal (x, z, v, fz, a) for the noise model, sensors.signal_scales
@@ -84,7 +88,7 @@ class Settings:
             value = get(p.name)
             if p.name.startswith("scale_"):
                 scales[SENSED.index(p.name[6:])] = float(value)
-            elif p.name in ("z1", "z2"):
+            elif p.name in _DEPTHS:
                 kwargs[p.name] = None if value == NO_DEPTH else float(value)
             elif p.name == "u_max":
                 kwargs[p.name] = None if value <= NO_LIMIT else float(value)
@@ -106,7 +110,7 @@ class Parameter:
         if self.name.startswith("scale_"):
             return float(s.scales[SENSED.index(self.name[6:])])
         value = getattr(s, self.name)
-        if self.name in ("z1", "z2"):
+        if self.name in _DEPTHS:
             return NO_DEPTH if value is None else float(value)
         if self.name == "u_max":
             return NO_LIMIT if value is None else float(value)
@@ -140,6 +144,8 @@ PARAMETERS = (
               -DEPTH_MAX, 0.0),
     Parameter("z2", "real", "m", "second estimation depth (0: the estimator chooses)",
               -DEPTH_MAX, 0.0),
+    Parameter("z_start", "real", "m", "start height of the drifter: the first estimation depth "
+              "is on its side of mid-depth (0: the side of its first sample)", -DEPTH_MAX, 0.0),
     Parameter("noise", "real", "1",
               "simulated sensor noise on the estimator's samples, fraction of each scale", 0.0),
     Parameter("seed", "integer", None, "seed of the simulated sensor noise", 0, SEED_MAX),

@@ -1,5 +1,5 @@
 """Vehicle plant FMU: a second-order drifter with quadratic drag (the paper's nonlinear second order)."""
-from ..model import vehicle
+from ..model import sampling, vehicle
 from ..slave_base import Slave
 
 
@@ -12,6 +12,7 @@ class QuadraticDrifter(Slave):
         self.parameter("cq_over_m", 40.0, "quadratic drag coefficient over mass", "1/m", 0.0)
         self.engine_parameters()
         self.vehicle_signals(state=("x", "z", "v"))
+        self.recover_input()
         self.start()
 
     def start(self):
@@ -19,9 +20,15 @@ class QuadraticDrifter(Slave):
         self._uw = 0.0  # the engine's vertical speed through the water (tau > 0)
 
     def advance(self, t, dt):
+        if sampling.recovered(self.recover, self.z):
+            self.v, self._uw = 0.0, 0.0  # recovered: stays where it surfaced
+            return
         self._uw, u_mean = vehicle.engine_step(self._uw, self.u, dt, self.u_max, self.tau)
         self.x, self.z, self.v = vehicle.quadratic_drag_step(
             self.x, self.z, self.v, self.fx, self.fz, u_mean, dt, self.H, self.cq_over_m)
 
     def refresh(self):
+        if sampling.recovered(self.recover, self.z) and self.v == 0.0:
+            self.a = 0.0
+            return
         self.a = vehicle.quadratic_drag_acceleration(self.v, self.fx, self.cq_over_m)
