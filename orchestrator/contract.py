@@ -83,6 +83,11 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
         *_signals(signals.GRADIENT[3:], "input", required=False,
                   prefix="optional: of fz's flow sample (a stale fz is brought to the controller's "
                          "own instant with it): "),
+        # a link's (or range sensor's) send time and range: what the relative laws read
+        *(v for side in signals.SIDES for v in _signals(
+            signals.MESSAGE, "input", required=False,
+            rename=lambda n, side=side: signals.neighbour_input(n, side),
+            prefix=f"{side} neighbour's link: ")),
         *_signals(signals.CONTROL[:1], "output"),
         *_signals(signals.CONTROL[1:], "output", required=False),
         *_signals((signals.RECOVER,), "output", required=False, prefix="optional: "),

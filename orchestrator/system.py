@@ -27,9 +27,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 
-from fmus.model import autonomy, sensors, signals
+from fmus.model import autonomy, relative, sensors, signals
 from fmus.model.settings import SEED_MAX, Settings
-from .mission import Mission
+from .mission import Mission, MissionError
 
 OCEAN, VEHICLE, CONTROLLER = "wave_field", "drifter", "controller"
 ROLES = (OCEAN, VEHICLE, CONTROLLER)
@@ -91,7 +91,7 @@ def controller_settings(mission: Mission, position: int, index: int) -> Settings
                     z_start=min(max(mission.drifters[index].z, -w.H), 0.0), noise=plan.noise,
                     seed=(plan.seed * 100003 + index) % (SEED_MAX + 1),
                     scales=tuple(scales[name] for name in sensors.SIGNALS),
-                    **sensing_settings(mission, index))
+                    law=relative.LAWS[c.law], **sensing_settings(mission, index))
 
 
 def sensing_settings(mission: Mission, index: int) -> dict:
@@ -139,6 +139,15 @@ def build(mission: Mission) -> System:
     probe = (*sig.names(sig.FLOW), *(sig.GRADIENT_NAMES if extrapolated else ()),
              *sig.SAMPLE_NAMES)  # what the master reads of the ocean (the stamps for the controller)
     u, recover = sig.COMMAND.name, sig.RECOVER.name
+    # a relative law reads no absolute signal: its x, v, a and the neighbours' stay unconnected
+    # (own x, v, a only while it estimates the wave: Lemma 4.2 times displacements)
+    paper = mission.controller.law == "paper"
+    own = sig.OWN if paper or mission.plan.estimate else sig.RELATIVE_OWN
+    neighbour = sig.NEIGHBOUR if paper else ()
+    if not paper:
+        raise MissionError(f"controller.law = {mission.controller.law!r}: the co-simulation "
+                           f"takes its ranges from the link blocks (issue 12.4), not there yet; "
+                           f"`drifters reference` runs it")
     instances, connections = [], []
     for pos, i in enumerate(order):
         start = mission.drifters[i]
@@ -155,7 +164,7 @@ def build(mission: Mission) -> System:
             wire((vehicle, var), (ocean, var))
         for var in flow:  # the gradient if both sides have it
             wire((ocean, var), (vehicle, var))
-        for var in sig.names(sig.OWN):  # own state from the vehicle, fz from the ocean
+        for var in sig.names(own):  # own state from the vehicle, fz from the ocean
             wire((vehicle if var in state else ocean, var), (ctrl, var))
         for var in (sig.FLOW[0].name, *sig.SAMPLE_NAMES):  # the rest of fz's sample, stamped
             wire((ocean, var), (ctrl, var))
@@ -165,7 +174,7 @@ def build(mission: Mission) -> System:
                                   ("right", pos + 1, autonomy.FROM_RIGHT)):
             if 0 <= npos < n:
                 _, their_vehicle, their_ctrl = names(order[npos])
-                for var in sig.names(sig.NEIGHBOUR):
+                for var in sig.names(neighbour):
                     wire((their_vehicle, var), (ctrl, sig.neighbour_input(var, side)))
                 for var in heard:
                     wire((their_ctrl, var), (ctrl, sig.neighbour_input(var, side)))

@@ -17,7 +17,6 @@ from fmus.model import navigation, vehicle, wave
 from orchestrator import mission as mission_mod, reference, system
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-DATA = ROOT / "tests" / "data"
 FIG2R = ROOT / "examples" / "fig2_rendezvous.toml"
 FIG2S = ROOT / "examples" / "fig2_sensing.toml"  # fig2_rendezvous, surfacing, with AT_SEA
 FIG2_WAVE = (10.0, 2 * math.pi / 50, 2 * math.pi / 50, 0.0)  # alpha, k, omega, phi; H = 100 m
@@ -32,19 +31,22 @@ def drifters(*args):
 
 # --- without sensing nothing changes -------------------------------------------------------------
 
-@pytest.mark.parametrize("command", ["run", "reference"])
-def test_an_idle_sensors_table_records_exactly_what_fig2_did(tmp_path, fmus, command):
-    """tests/data/today_fig2_*.csv are the records of the code before [sensors] existed; a table
-    that turns nothing on (no fixes, exact depth, only a seed and the filter's tuning) changes
-    nothing, bit for bit (test_vehicle_limits holds the same records without the table)."""
-    fmu_dir = ["--fmu-dir", pathlib.Path(fmus["drifter"]).parent] if command == "run" else []
-    res = drifters(command, ROOT / "examples" / "fig2.toml", "--out", tmp_path, *fmu_dir,
-                   "--set", "simulation.stop_time=40", "--set", "simulation.record_interval=0.5",
-                   "--set", "sensors.seed=3", "--set", "sensors.model_error=0.5")
-    assert res.returncode == 0, res.stderr
-    source = "cosim" if command == "run" else "reference"
-    assert (tmp_path / "trajectories.csv").read_text() == \
-        (DATA / f"today_fig2_{source}.csv").read_text()
+def test_an_idle_sensors_table_builds_the_system_it_did_without_one():
+    """Missions without [sensors] record exactly what they did before it existed
+    (test_vehicle_limits holds Fig. 2's and Fig. 3's records, co-simulation and reference); a
+    table that turns nothing on (no fixes, exact depth: only a seed and the filter's tuning) gives
+    every block the same parameters, so the same records, and no controller a navigation."""
+    from fmus.model import autonomy
+
+    for name in ("fig2.toml", "fig3.toml"):
+        plain = mission_mod.load(ROOT / "examples" / name)
+        idle = mission_mod.load(ROOT / "examples" / name,
+                                overrides=["sensors.seed=3", "sensors.model_error=0.5"])
+        a, b = system.build(plain), system.build(idle)
+        assert [(i.name, i.parameters) for i in a.instances] == \
+            [(i.name, i.parameters) for i in b.instances]
+        for pos, i in enumerate(idle.order):
+            assert autonomy.DrifterLogic(system.controller_settings(idle, pos, i)).nav is None
 
 
 def test_without_sensors_the_controller_gets_no_navigation():
@@ -211,8 +213,8 @@ def _fig2_at_sea(*extra):
 def test_fig2_with_noisy_fixes_and_depth_still_rendezvouses_and_surfaces_together():
     """1 m fixes every 10 s, 0.2 m depth noise (a pressure sensor's ~0.1 % of 100 m + waves):
     the four drifters meet (a spread of 5 m counts as met: the filter's ~0.5 m errors) and
-    surface together.  Measured (seed 7, step 0.5 s): met at 932 s, surfaced at 939 s with a
-    spread of 1.3 m; without sensing (tolerance 5 m): met at 890 s, surfaced at 896 s, 1.0 m."""
+    surface together.  Measured (seed 7, step 0.5 s): met at 891 s, surfaced at 898 s with a
+    spread of 0.54 m (seed 0: 939 s, 1.34 m); without sensing: surfaced at 896 s, 1.03 m."""
     r = reference.simulate(_fig2_at_sea("simulation.step=0.5"))
     assert r.error is None
     assert np.all(r.final["phase"] == 4)  # every drifter done, at the surface

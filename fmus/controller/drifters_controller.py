@@ -4,7 +4,7 @@ The mission logic is fmus/model/autonomy.py; this class only binds FMI variables
 """
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Variability, String
 
-from ..model import autonomy, sampling, signals
+from ..model import autonomy, relative, sampling, signals
 from ..model.settings import PARAMETERS, Settings
 from ..slave_base import Slave
 
@@ -33,6 +33,11 @@ class Controller(Slave):
                 self.input(signals.neighbour_input(name, side), start,
                            f"{side} neighbour's {broadcast[name].description}", broadcast[name].unit)
                 self.route(signals.neighbour_input(name, side), vars(self._heard[side]), name)
+            # optional: the held message's send time and the range measured with it (a link
+            # block's outputs); the relative laws read these instead of any position
+            for sig, start in zip(signals.MESSAGE, (relative.NOT_SENT, 0.0)):
+                self.input(signals.neighbour_input(sig.name, side), start,
+                           f"{side} neighbour's link: {sig.description}", sig.unit)
         # optional: the flow sample fz came with (the water velocity fx and its stamps), so the
         # estimator takes one consistent sample whoever runs the blocks (fmus/model/sampling.py)
         self.input(signals.FLOW[0].name, 0.0, f"{signals.FLOW[0].description} of the flow sample",
@@ -98,10 +103,15 @@ class Controller(Slave):
         dx, dz, dt = off
         return self.fz + self.dfz_dx * dx + self.dfz_dz * dz + self.dfz_dt * dt
 
+    def ranges(self):
+        """(range, t_sent) of the left and right neighbour: what the relative laws read."""
+        return self.range_left, self.t_sent_left, self.range_right, self.t_sent_right
+
     def advance(self, t, dt):
         self._dt = dt
         self.logic.advance(t, dt, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.x_right,
-                           self._heard["left"], self._heard["right"], self._sample(dt))
+                           self._heard["left"], self._heard["right"], self._sample(dt),
+                           ranges=self.ranges())
         self.failure = self.logic.failure
         self.recover = self.logic.recover
 
@@ -111,7 +121,9 @@ class Controller(Slave):
         x, z, v, xl, vl, xr, vr = (self.x, self.z, self.v, self.x_left, self.v_left, self.x_right,
                                    self.v_right)
         late = self._time - self._t_in
-        fz = self._fz_at(self._t_in, x, z)
+        # a relative law has no x (unconnected): its flow sample is taken at its own x
+        here = self.x_sample if self.logic.observer is not None else x
+        fz = self._fz_at(self._t_in, here, z)
         if late != 0.0:
             # inputs set before the last step (a Jacobi master): the state they describe, brought
             # to this FMU's time to first order (own depth rate: the flow plus the last command),
@@ -119,6 +131,7 @@ class Controller(Slave):
             x, z, v = x + v * late, z + (fz + self.u) * late, v + self.a * late
             xl, vl = xl + vl * late, vl + self.a_left * late
             xr, vr = xr + vr * late, vr + self.a_right * late
-            fz = self._fz_at(self._time, x, z)
+            fz = self._fz_at(self._time, here if self.logic.observer is not None else x, z)
         self.u, self.w, self.e = self.logic.command(
-            self._time, x, z, v, self.a, fz, xl, vl, self.a_left, xr, vr, self.a_right)
+            self._time, x, z, v, self.a, fz, xl, vl, self.a_left, xr, vr, self.a_right,
+            ranges=self.ranges())

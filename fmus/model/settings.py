@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from .relative import LAWS, PAPER
 from .sensors import SIGNALS as SENSED
 from .vehicle import DRAG, LAGRANGIAN, NO_LIMIT
 
@@ -49,6 +50,9 @@ class Settings:
     #: the vehicle's largest vertical speed through the water [m/s]; every command is clipped to
     #: it (None: no limit; FMU encoding vehicle.NO_LIMIT = 0)
     u_max: float | None = None
+    #: the rendezvous law (relative.LAWS): PAPER (9)/(14) on absolute positions, RELATIVE on
+    #: ranges and the local wave phase, SWITCHING on ranges only (docs/relative_law.md)
+    law: int = PAPER
     #: own sensing ([sensors], docs/sensing.md): an acoustic fix of x every position_period s
     #: with error position_sigma [m] and the Kalman filter between fixes (position_period 0: the
     #: exact position, no filter); the depth read with error depth_sigma [m]
@@ -147,6 +151,10 @@ PARAMETERS = (
     Parameter("seed", "integer", None, "seed of the simulated sensor noise", 0, SEED_MAX),
     Parameter("u_max", "real", "m/s", "the vehicle's largest vertical speed through the water "
               "(0: no limit); every command is clipped to it", 0.0),
+    Parameter("law", "integer", None, "rendezvous law: 0 = the paper's (9)/(14) on absolute "
+              "positions; 1 = relative: ranges and the wave phase read from fz, no position "
+              "(docs/relative_law.md); 2 = switching: ranges only, change layer when the gaps grow",
+              min(LAWS.values()), max(LAWS.values())),
     Parameter("position_sigma", "real", "m", "error (standard deviation) of the acoustic fix of "
               "the own horizontal position", 0.0, 1e4),
     Parameter("position_period", "real", "s", "one position fix per period, a Kalman filter "
