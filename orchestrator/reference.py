@@ -23,12 +23,31 @@ import numpy as np
 
 
 from fmus.model import autonomy, relative, vehicle, wave
-from .mission import Mission
+from .mission import Mission, MissionError
 from .system import controller_settings
 from .observers.recorder import Recorder
 from .results import Results
 from .lockstep import lockstep
 from .run import drive
+
+
+RK4_STABLE = 2.78  #: RK4's stability interval on the negative real axis is [-2.785, 0]
+
+
+def check_stable(mission: Mission) -> None:
+    """MissionError if the reference's RK4 substep cannot resolve the closed loop's fastest decay
+    (the drag's c, the engine's 1/tau): beyond it the reference gives NaN, not an answer."""
+    sim, dm = mission.simulation, mission.drifter
+    h = sim.step / sim.reference_substeps
+    for key, rate in (("drifter.cd_over_m", dm.cd_over_m if dm.model == "drag" else 0.0),
+                      ("drifter.tau", 1.0 / dm.tau if dm.tau > 0.0 else 0.0)):
+        if rate * h > RK4_STABLE:
+            need = math.ceil(rate * sim.step / RK4_STABLE)
+            raise MissionError(
+                f"simulation.reference_substeps: {sim.reference_substeps} leaves the reference's "
+                f"RK4 unstable ({key} decays at {rate:g} 1/s: rate x substep = {rate * h:.3g} > "
+                f"{RK4_STABLE}); use reference_substeps >= {need} (the co-simulation's drifter "
+                f"step is exact and needs none)")
 
 
 class ReferenceStepper:
@@ -38,6 +57,7 @@ class ReferenceStepper:
     steps_done = 0  # no FMU steps
 
     def __init__(self, mission: Mission):
+        check_stable(mission)
         w, dm, sim = mission.wave, mission.drifter, mission.simulation
         self.model, self.c, self.H = dm.model_id, dm.cd_over_m, w.H
         self.wave = (w.H, w.alpha, w.k, w.omega, w.phi)

@@ -536,3 +536,23 @@ def test_a_sweep_bound_that_is_no_finite_number_is_one_line(capsys, tmp_path, ba
     assert code == 2
     one_line(lines, "wave.phi.uniform")
     assert not (tmp_path / "out").exists()
+
+
+def test_a_reference_whose_rk4_would_blow_up_is_one_line_with_the_cure(capsys, tmp_path):
+    """Fig. 3's drag (c = 4 /s) at a 1 s step is beyond RK4's stability (c h <= 2.78): the
+    reference gave NaN with no error; now it is refused before t = 0 and says what to raise."""
+    fig3 = ROOT / "examples" / "fig3.toml"
+    out = tmp_path / "out"
+    code, lines = in_process(capsys, "reference", fig3, "--out", out, "--no-plots",
+                             "--set", "simulation.step=1.0")
+    assert code == 2
+    one_line(lines, "simulation.reference_substeps", "drifter.cd_over_m", ">= 2")
+    assert not out.exists()
+    code, lines = in_process(capsys, "reference", fig3, "--out", out, "--no-plots",
+                             "--set", "simulation.step=1.0", "--set",
+                             "simulation.reference_substeps=2", "--set",
+                             "simulation.stop_time=200", "--set", "mission.estimate=false")
+    assert code == 0, lines
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["completed"] and summary["spread_m"] is not None
+    assert math.isfinite(summary["spread_m"])
