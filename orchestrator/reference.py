@@ -13,6 +13,11 @@ the controller).
 With ``[link]`` the neighbours' signals go through the same link model as the link FMU
 (fmus/model/link.py), one per directed pair with the same stream numbers, so the same messages are
 lost, delayed and measured (the range errors are the same draws).
+
+A drifter on a relative law (``[controller] law``, fmus/model/relative.py) gets the signed ranges
+to its neighbours at t (exact: ``x_neighbour - x_self``, sent at t) and, once its estimation is
+over, NaN for every absolute signal (its own x, v, a and the neighbours'): a single read of a
+position would poison its command, so a finite run shows the law never reads one.
 """
 from __future__ import annotations
 
@@ -22,8 +27,8 @@ import operator
 import numpy as np
 
 
-from fmus.model import autonomy, link, vehicle, wave
-from .mission import Mission
+from fmus.model import autonomy, link, relative, vehicle, wave
+from .mission import Mission, MissionError
 from .system import controller_settings, link_parameters
 from .observers.recorder import Recorder
 from .results import Results
@@ -35,6 +40,25 @@ _BROADCAST_VALUES = operator.attrgetter(*autonomy.BROADCAST)  # a Broadcast's fi
 _NOTHING_HEARD = autonomy.Broadcast()  # what a controller holds before a message arrives (read only)
 
 
+RK4_STABLE = 2.78  #: RK4's stability interval on the negative real axis is [-2.785, 0]
+
+
+def check_stable(mission: Mission) -> None:
+    """MissionError if the reference's RK4 substep cannot resolve the closed loop's fastest decay
+    (the drag's c, the engine's 1/tau): beyond it the reference gives NaN, not an answer."""
+    sim, dm = mission.simulation, mission.drifter
+    h = sim.step / sim.reference_substeps
+    for key, rate in (("drifter.cd_over_m", dm.cd_over_m if dm.model == "drag" else 0.0),
+                      ("drifter.tau", 1.0 / dm.tau if dm.tau > 0.0 else 0.0)):
+        if rate * h > RK4_STABLE:
+            need = math.ceil(rate * sim.step / RK4_STABLE)
+            raise MissionError(
+                f"simulation.reference_substeps: {sim.reference_substeps} leaves the reference's "
+                f"RK4 unstable ({key} decays at {rate:g} 1/s: rate x substep = {rate * h:.3g} > "
+                f"{RK4_STABLE}); use reference_substeps >= {need} (the co-simulation's drifter "
+                f"step is exact and needs none)")
+
+
 class ReferenceStepper:
     """All drifters' closed loop in line-graph order (index 0 = smallest initial x), as the run
     driver's stepper; ``values()`` and ``failures()`` report in mission order."""
@@ -42,6 +66,7 @@ class ReferenceStepper:
     steps_done = 0  # no FMU steps
 
     def __init__(self, mission: Mission):
+        check_stable(mission)
         w, dm, sim = mission.wave, mission.drifter, mission.simulation
         self.model, self.c, self.H = dm.model_id, dm.cd_over_m, w.H
         self.wave = (w.H, w.alpha, w.k, w.omega, w.phi)
@@ -164,8 +189,12 @@ class ReferenceStepper:
         x, z, v, a, fz = (q.tolist() for q in (x, z, v, a, fz))
         out = np.empty((3, self.n))
         for i, (logic, l, r) in enumerate(zip(self.logic, self.left.tolist(), self.right.tolist())):
-            out[:, i] = logic.command(t, x[i], z[i], v[i], a[i], fz[i], x[l], v[l], a[l],
-                                      x[r], v[r], a[r])
+            if logic.observer is None:
+                out[:, i] = logic.command(t, x[i], z[i], v[i], a[i], fz[i], x[l], v[l], a[l],
+                                          x[r], v[r], a[r])
+            else:
+                out[:, i] = logic.command(t, *self.relative_view(logic, i, t, x, z, v, a, fz),
+                                          ranges=self.ranges(t, x, i))
         return out
 
     def _linked_commands(self, t, x, z, v, a, fz):
@@ -176,8 +205,27 @@ class ReferenceStepper:
             xl, vl, al, tl = self._neighbour(ml)
             xr, vr, ar, tr = self._neighbour(mr)
             out[:, i] = logic.command(t, x[i], z[i], v[i], a[i], fz[i], xl, vl, al, xr, vr, ar,
-                                      tl, tr)
+                                      tl, tr, ranges=self._ranges(ml, tl, mr, tr))
         return out
+
+    @staticmethod
+    def relative_view(logic, i, t, x, z, v, a, fz):
+        """What a relative-law drifter is handed besides its ranges: z and fz, and NaN for every
+        absolute signal (own x, v, a; the neighbours' x, v, a) once its estimation is over."""
+        if logic.phase == autonomy.ESTIMATE:  # Lemma 4.2 times displacements: it needs x
+            return x[i], z[i], v[i], a[i], fz[i], *(math.nan,) * 6
+        return math.nan, z[i], math.nan, math.nan, fz[i], *(math.nan,) * 6
+
+    def ranges(self, t, x, i):
+        """(range_left, t_sent_left, range_right, t_sent_right) of line position i at t: the
+        signed offsets x_neighbour - x_i, measured now (no link)."""
+        l, r = max(i - 1, 0), min(i + 1, self.n - 1)
+        return x[l] - x[i], t, x[r] - x[i], t
+
+    @staticmethod
+    def _ranges(ml, tl, mr, tr):
+        """(range_left, t_sent_left, range_right, t_sent_right) of the held messages."""
+        return (0.0 if ml is None else ml.range, tl, 0.0 if mr is None else mr.range, tr)
 
     def rhs(self, t, x, z, vs, uw=None):
         """Rates of (x, z, v), and of the engine's speed uw when tau > 0."""
@@ -214,9 +262,17 @@ class ReferenceStepper:
             return self._linked_decide(t, h, x, z, v, a, fz)
         before = [autonomy.Broadcast(**vars(lg.broadcast)) for lg in self.logic]
         n = self.n
+        xs = x.tolist()
         for i, logic in enumerate(self.logic):
             l, r = max(i - 1, 0), min(i + 1, n - 1)
-            logic.advance(t, h, x[i], z[i], v[i], a[i], fz[i], x[l], x[r], before[l], before[r])
+            if logic.observer is None:
+                logic.advance(t, h, x[i], z[i], v[i], a[i], fz[i], x[l], x[r], before[l],
+                              before[r])
+            else:
+                xi, zi, vi, ai, fzi, xl, _, _, xr, _, _ = self.relative_view(
+                    logic, i, t, xs, z.tolist(), v.tolist(), a.tolist(), fz.tolist())
+                logic.advance(t, h, xi, zi, vi, ai, fzi, xl, xr, before[l], before[r],
+                              ranges=self.ranges(t, xs, i))
         if self.sampled:
             self.held_u = self.commands(t, x, z, v, a, fz)[0]
 
@@ -233,7 +289,7 @@ class ReferenceStepper:
             xl, vl, al, tl = self._neighbour(ml)
             xr, vr, ar, tr = self._neighbour(mr)
             logic.advance(t, h, x[i], z[i], v[i], a[i], fz[i], xl, xr, heard[i][0], heard[i][1],
-                          stamps=(tl, vl, al, tr, vr, ar))
+                          ranges=self._ranges(ml, tl, mr, tr), stamps=(tl, vl, al, tr, vr, ar))
         if self.sampled:
             self.held_u = self.commands(t, x, z, v, a, fz)[0]
 

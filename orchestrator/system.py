@@ -35,9 +35,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 
-from fmus.model import autonomy, link, sensors, signals
+from fmus.model import autonomy, link, relative, sensors, signals
 from fmus.model.settings import SEED_MAX, Settings
-from .mission import Mission
+from .mission import Mission, MissionError
 
 OCEAN, VEHICLE, CONTROLLER, LINK = "wave_field", "drifter", "controller", "link"
 ROLES = (OCEAN, VEHICLE, CONTROLLER)  #: every mission's roles (LINK only with [link])
@@ -127,7 +127,8 @@ def controller_settings(mission: Mission, position: int, index: int) -> Settings
                     z_start=min(max(mission.drifters[index].z, -w.H), 0.0), noise=plan.noise,
                     seed=(plan.seed * 100003 + index) % (SEED_MAX + 1),
                     scales=tuple(scales[name] for name in sensors.SIGNALS),
-                    links=lk is not None, hop_time=hop, **sensing_settings(mission, index))
+                    links=lk is not None, hop_time=hop, law=relative.LAWS[c.law],
+                    **sensing_settings(mission, index))
 
 
 def sensing_settings(mission: Mission, index: int) -> dict:
@@ -175,6 +176,15 @@ def build(mission: Mission) -> System:
     probe = (*sig.names(sig.FLOW), *(sig.GRADIENT_NAMES if extrapolated else ()),
              *sig.SAMPLE_NAMES)  # what the master reads of the ocean (the stamps for the controller)
     u, recover = sig.COMMAND.name, sig.RECOVER.name
+    # a relative law reads no absolute signal: its x, v, a and the neighbours' stay unconnected
+    # (own x, v, a only while it estimates the wave: Lemma 4.2 times displacements)
+    paper = mission.controller.law == "paper"
+    own = sig.OWN if paper or mission.plan.estimate else sig.RELATIVE_OWN
+    neighbour = sig.NEIGHBOUR if paper else ()
+    if not paper:
+        raise MissionError(f"controller.law = {mission.controller.law!r}: the co-simulation "
+                           f"takes its ranges from the link blocks (issue 12.4), not there yet; "
+                           f"`drifters reference` runs it")
     instances, connections = [], []
     links = []  # the link instances, one per directed pair, along the line
     into = {}  # receiver's controller -> the links into it
@@ -193,7 +203,7 @@ def build(mission: Mission) -> System:
             wire((vehicle, var), (ocean, var))
         for var in flow:  # the gradient if both sides have it
             wire((ocean, var), (vehicle, var))
-        for var in sig.names(sig.OWN):  # own state from the vehicle, fz from the ocean
+        for var in sig.names(own):  # own state from the vehicle, fz from the ocean
             wire((vehicle if var in state else ocean, var), (ctrl, var))
         for var in (sig.FLOW[0].name, *sig.SAMPLE_NAMES):  # the rest of fz's sample, stamped
             wire((ocean, var), (ctrl, var))
@@ -205,7 +215,7 @@ def build(mission: Mission) -> System:
                 continue
             _, their_vehicle, their_ctrl = names(order[npos])
             if mission.link is None:  # direct: the paper's ideal communication
-                for var in sig.names(sig.NEIGHBOUR):
+                for var in sig.names(neighbour):
                     wire((their_vehicle, var), (ctrl, sig.neighbour_input(var, side)))
                 for var in heard:
                     wire((their_ctrl, var), (ctrl, sig.neighbour_input(var, side)))

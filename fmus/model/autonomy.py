@@ -29,9 +29,10 @@ protocol still completes (monotone flags, consistent snapshots, exact sums): doc
 from __future__ import annotations
 
 import collections
+import math
 from dataclasses import dataclass, fields
 
-from . import consensus, control, link, navigation, sensors, vehicle
+from . import consensus, control, link, navigation, relative, sensors, vehicle
 from .estimation import estimator
 from .settings import Settings
 from .vehicle import DRAG
@@ -103,6 +104,9 @@ class DrifterLogic:
         self.track = collections.deque()  # over links: own (t, x) back to the oldest held message
         self.z_hold = None
         self.sensors = sensors.Sensors(s.noise, s.seed, dict(zip(sensors.SIGNALS, s.scales)))
+        # law = relative / switching: the ranges and the local wave phase (fmus/model/relative.py)
+        self.observer = relative.Observer() if s.law != relative.PAPER else None
+        self.switching = relative.SwitchingState() if s.law == relative.SWITCHING else None
         if s.estimate:
             self.phase = ESTIMATE
             self.estimator = estimator.WaveEstimator(s.H, s.model, s.cd_over_m, s.z1, s.z2,
@@ -139,10 +143,12 @@ class DrifterLogic:
         return x + v * age, v, a, 1.0
 
     def command(self, t, x, z, v, a, fz, xl, vl, al, xr, vr, ar, tl=link.NOT_SENT,
-                tr=link.NOT_SENT):
+                tr=link.NOT_SENT, ranges=None):
         """(u, w, e) at t: u is the vertical speed through the water, never more than the
         vehicle's u_max (Settings.M is already capped by it).  ``tl``, ``tr``: send times of the
-        neighbours' signals (used over links only)."""
+        neighbours' signals (used over links only).  ``ranges`` = (range_left, t_sent_left,
+        range_right, t_sent_right): what the relative laws read instead of x, v, a and the
+        neighbours' x, v, a (which they never touch)."""
         s = self.s
         if s.links:
             xl, vl, al, hl = self.heard(t, xl, vl, al, tl, s.has_left)
@@ -151,7 +157,10 @@ class DrifterLogic:
             hl, hr = float(s.has_left), float(s.has_right)
         if self.nav is not None:  # the controller acts on what its sensors give
             x, z, v, a = self.nav.sensed(t, x, z, v, a)
-        u, w, e = self._command(t, x, z, v, a, fz, xl, vl, al, xr, vr, ar, hl, hr)
+        if self.observer is not None and self.phase == RENDEZVOUS:
+            u, w, e = self._relative_command(t, z, fz, ranges)
+        else:
+            u, w, e = self._command(t, x, z, v, a, fz, xl, vl, al, xr, vr, ar, hl, hr)
         if self.s.u_max is not None:
             u = vehicle.engine_command(u, self.s.u_max)
         return u, w, e
@@ -173,21 +182,45 @@ class DrifterLogic:
             target = z
         return control.depth_keeping_command(z, target, fz, s.keep_gain, s.M), 0.0, 0.0
 
+    def _sides(self, ranges):
+        """((present, range, t_sent) left, (...) right) for relative.Observer."""
+        rl, tl, rr, tr = ranges if ranges is not None else (0.0, relative.NOT_SENT) * 2
+        return (self.s.has_left, rl, tl), (self.s.has_right, rr, tr)
+
+    def _relative_command(self, t, z, fz, ranges):
+        """law = relative / switching in the rendezvous phase: no absolute position read."""
+        s, ob = self.s, self.observer
+        alpha, k, omega, _ = self.params  # phi is meaningless without x: never used
+        sides = self._sides(ranges)
+        R, R_dot, R_ddot, heard = ob.range_sum(t, sides)
+        if not heard:  # a neighbour not heard from yet: keep the depth, wait for its range
+            return control.depth_keeping_command(z, z, fz, s.keep_gain, s.M), 0.0, 0.0
+        if self.switching is not None:
+            return relative.switching_outputs(self.switching.layer_at(t), s.A, s.C, s.M, s.H, z, fz, R,
+                                              s.model, s.cd_over_m, R_dot)
+        _, theta = ob.local_phase(t, z, fz, s.H, alpha, k, omega)
+        # phase not known yet (the first step, or at the surface): w = 0, towards mid-depth
+        sin_t, cos_t = (0.0, 0.0) if theta is None else (math.sin(theta), math.cos(theta))
+        return relative.relative_outputs(s.model, s.A, s.C, s.M, s.H, alpha, k, omega,
+                                         s.cd_over_m, z, fz, sin_t, cos_t, R, R_dot, R_ddot)
+
     # -- the decisions at the end of a step ----------------------------------------------------
     def advance(self, t, h, x, z, v, a, fz, xl, xr, left: Broadcast, right: Broadcast,
-                sample=None, *, stamps=None) -> None:
+                sample=None, ranges=None, *, stamps=None) -> None:
         """Take the step's samples (all at t) and the neighbours' broadcasts; decide for t + h.
 
         ``sample``: what the estimator takes. None: the own signals (t, x, z, v, a, fz), all of one
         instant; else a stamped flow sample (t_s, x_s, z_s, fx_s, fz_s), an exact point of the wave
         field whoever ran the blocks in whatever order (fmus/model/sampling.py), or () when this
-        step brought no new one.  ``stamps`` (over links): (t_sent, v, a) of the left and of the
-        right neighbour's held message, ``(tl, vl, al, tr, vr, ar)``, to bring their positions
-        to t."""
+        step brought no new one.  ``ranges`` as in ``command`` (the relative laws).  ``stamps``
+        (over links): (t_sent, v, a) of the left and of the right neighbour's held message,
+        ``(tl, vl, al, tr, vr, ar)``, to bring their positions to t."""
         s, b = self.s, self.broadcast
         true_x, true_z = x, z
         if self.nav is not None:  # decisions on the sensed state too
             x, z, v, a = self.nav.sensed(t, x, z, v, a)
+        if self.observer is not None:
+            self._observe(t, z, fz, ranges)
         b.count_L = left.count_L + 1.0 if s.has_left else 0.0
         b.count_R = right.count_R + 1.0 if s.has_right else 0.0
         n = int(round(b.count_L + b.count_R)) + 1
@@ -206,7 +239,7 @@ class DrifterLogic:
         elif self.phase == RENDEZVOUS:
             if s.links:
                 self.track.append((t, x))
-            self._rendezvous(t, h, n, x, xl, xr, left, right, stamps)
+            self._rendezvous(t, h, n, x, xl, xr, left, right, ranges, stamps)
         elif self.phase == SURFACE and true_z >= 0.0:  # at sea: the antenna's GPS fix says so
             self._enter(DONE, t)
         b.phase = self.phase
@@ -276,12 +309,28 @@ class DrifterLogic:
             self._publish_estimate()
             self._enter(RENDEZVOUS, t)
 
+    def _observe(self, t, z, fz, ranges) -> None:
+        """The relative laws' samples of t: the local phase (once the wave is known) and ranges;
+        the switching law decides its layer for the next step."""
+        s, ob = self.s, self.observer
+        wave = None if self.params is None else self.params[:3]
+        sides = self._sides(ranges)
+        if self.switching is not None and self.phase == RENDEZVOUS:
+            R, R_dot, _, heard = ob.range_sum(t, sides)
+            if heard:
+                self.switching.update(t, R, R_dot, relative.switch_dwell(s.A, s.C))
+        ob.record(t, z, fz, s.H, wave, sides)
+
     def _rendezvous(self, t, h, n, x, xl, xr, left: Broadcast, right: Broadcast,
-                    stamps=None) -> None:
+                    ranges=None, stamps=None) -> None:
         s, b = self.s, self.broadcast
         if not s.surface:
             return
-        if s.links:  # a side not heard from is not met
+        unheard = False
+        if self.observer is not None:  # the ranges, brought to t; a neighbour not heard from yet is not met
+            gaps = self.observer.gaps(t, self._sides(ranges))
+            gap = math.inf if gaps is None else max(gaps, default=0.0)
+        elif s.links:  # a side not heard from is not met
             tl, vl, al, tr, vr, ar = stamps if stamps is not None else (link.NOT_SENT, 0.0, 0.0) * 2
             gl, hl = self._gap_at(t, x, xl, vl, al, tl, s.has_left)
             gr, hr = self._gap_at(t, x, xr, vr, ar, tr, s.has_right)
@@ -289,7 +338,6 @@ class DrifterLogic:
             gap = max(gl, gr)
             self._prune(min(tl if s.has_left else t, tr if s.has_right else t))
         else:
-            unheard = False
             gap = max(abs(x - xl) if s.has_left else 0.0, abs(x - xr) if s.has_right else 0.0)
         # the spread is at most the sum of the N - 1 gaps along the line: gaps below
         # tolerance / (N - 1) everywhere guarantee the fleet's spread is below the tolerance

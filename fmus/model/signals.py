@@ -80,6 +80,8 @@ T_SENT = Signal("t_sent", "s", "send time of the held message (-1e300 before the
 RANGE = Signal("range", "m", "measured range at the send time: the signed along-wave offset "
                "x_sender - x_receiver plus the range error")
 MESSAGE = (T_SENT, RANGE)
+#: what a controller on a relative law reads of itself (fmus/model/relative.py): no x, v, a
+RELATIVE_OWN = (POSITION[1], FLOW[1])
 
 
 def held(name: str) -> str:
