@@ -18,7 +18,6 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from . import build as fmu_build
 from . import system as system_mod
 from .mission import Mission, MissionError
 
@@ -159,25 +158,17 @@ def export_fmu(mission: Mission, directory: str | Path, fmus: dict[str, Path] | 
     FMU (fmpy's FMU container); returns its path.  ``fmus`` and ``blocks`` as ``ssp.export``."""
     from fmpy.container_fmu.cli import create_container_fmu
 
-    from .ssp import check_name
+    from .ssp import check_name, role_fmus
 
     check_name(mission)
-    fmus = dict(fmus or fmu_build.ensure_built())
-    if blocks is None and mission.blocks:
-        from .cosim import blocks_for
-
-        blocks = blocks_for(mission, fmus)
-    blocks = {role: b for role, b in (blocks or {}).items() if not getattr(b, "built_here", False)
-              or Path(b.path).resolve() != Path(fmus[role]).resolve()}
-    for role, block in blocks.items():
-        fmus[role] = block.path
+    fmus, blocks = role_fmus(mission, fmus, blocks)
     check_fmi2(fmus)
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     target = directory / f"{mission.name}.fmu"
     with tempfile.TemporaryDirectory(prefix="drifters_container_", dir=directory) as tmp:
         staged = {}
-        for role in system_mod.ROLES:  # nested as resources/<role>/, one copy per FMU
+        for role in fmus:  # nested as resources/<role>/, one copy per FMU
             staged[role] = Path(tmp) / "fmus" / f"{role}.fmu"
             staged[role].parent.mkdir(exist_ok=True)
             shutil.copyfile(fmus[role], staged[role])

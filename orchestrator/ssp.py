@@ -174,15 +174,11 @@ def check_name(mission: Mission) -> None:
                            f"digits, '_', '.', '-' only, at most 101)")
 
 
-def export(mission: Mission, directory: str | Path, fmus: dict[str, Path] | None = None,
-           blocks: dict | None = None) -> Path:
-    """Write the FMUs and ``<mission.name>.ssp`` into ``directory``; returns the archive's path.
-
-    ``fmus`` (role -> path) defaults to ours in build/fmus, built if missing or stale; ``blocks``
-    (role -> master.Block, e.g. ``cosim.blocks_for(mission)``) puts the mission's swapped-in
-    FMUs in their roles (default: those of the mission's ``[blocks.*]``).
-    """
-    check_name(mission)
+def role_fmus(mission: Mission, fmus: dict[str, Path] | None = None,
+              blocks: dict | None = None) -> tuple[dict[str, Path], dict]:
+    """What an export puts in each role the mission uses (the link only with ``[link]``): our
+    FMU (built if missing or stale) unless ``blocks`` (default: the mission's ``[blocks.*]``)
+    swaps one in; returns (role -> FMU path, the swapped-in blocks)."""
     fmus = dict(fmus or fmu_build.ensure_built())
     if blocks is None and mission.blocks:
         from .cosim import blocks_for
@@ -192,13 +188,26 @@ def export(mission: Mission, directory: str | Path, fmus: dict[str, Path] | None
               or Path(b.path).resolve() != Path(fmus[role]).resolve()}
     for role, block in blocks.items():
         fmus[role] = block.path
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    copies = {}
     roles = (*system_mod.ROLES, *((system_mod.LINK,) if mission.link is not None else ()))
     if mission.link is not None and system_mod.LINK not in fmus:
         fmus.update(fmu_build.ensure_built(blocks=(system_mod.LINK,)))
-    for role in roles:
+    return {role: fmus[role] for role in roles}, blocks
+
+
+def export(mission: Mission, directory: str | Path, fmus: dict[str, Path] | None = None,
+           blocks: dict | None = None) -> Path:
+    """Write the FMUs and ``<mission.name>.ssp`` into ``directory``; returns the archive's path.
+
+    ``fmus`` (role -> path) defaults to ours in build/fmus, built if missing or stale; ``blocks``
+    (role -> master.Block, e.g. ``cosim.blocks_for(mission)``) puts the mission's swapped-in
+    FMUs in their roles (default: those of the mission's ``[blocks.*]``).
+    """
+    check_name(mission)
+    fmus, blocks = role_fmus(mission, fmus, blocks)
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    copies = {}
+    for role in fmus:
         copies[role] = directory / f"{role}.fmu"
         if Path(fmus[role]).resolve() != copies[role].resolve():
             shutil.copyfile(fmus[role], copies[role])
