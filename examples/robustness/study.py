@@ -186,8 +186,13 @@ def plot(results: dict, path: Path) -> None:
         ax.set_xlabel(FACTORS[factor][1])
         ax.set_ylabel("success rate")
         ax.set_ylim(-0.05, 1.05)
-        if factor in ("drifter.u_max", "sensors.position_sigma"):
-            ax.set_xscale("symlog", linthresh=0.05)
+        if factor == "drifter.u_max":
+            ax.set_xscale("log")
+        elif factor == "sensors.position_sigma":
+            ax.set_xscale("symlog", linthresh=0.5)
+            ax.set_xlim(left=0.0)
+        if not any(by.get(factor) for by in results.values()):
+            ax.text(0.5, 0.5, "not run yet", transform=ax.transAxes, ha="center", color="0.5")
     handles, labels = axes.flat[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncols=4)
     fig.suptitle("Success (met, then surfaced within 5 m) against one factor at a time; grey bar: "
