@@ -19,7 +19,7 @@ def blocks_for(mission: Mission, fmus: dict[str, Path] | None = None) -> dict[st
     """Our FMUs (built if needed) for each role, replaced by the mission's ``[blocks.*]`` (a
     project block named there is built here if missing or stale)."""
     paths = dict(fmus or fmu_build.ensure_built())
-    if mission.link is None:  # no links: nothing of the link block is opened or checked
+    if not system_mod.uses_links(mission):  # no links: nothing of the link block is opened
         paths.pop(system_mod.LINK, None)
     elif system_mod.LINK not in paths:
         paths.update(fmu_build.ensure_built(blocks=(system_mod.LINK,)))

@@ -6,11 +6,11 @@ The container (fmpy 0.3.32, its ``container_fmu`` binary, written in Rust) runs 
 in one process with a fixed internal step: it steps every instance, then copies the connections,
 getting each source right before setting its destination, in the order they are listed.  We list
 them in our master's call order (``orchestrator/system.py``): the vehicles' positions to the
-oceans, the flow to the vehicles, everything the controllers read, the commands.  So every value
-a block reads is as fresh as in our master, and the broadcasts as old: the container's run is our
-master's, step for step (docs/ssp.md).  The mission's parameter values are the container's
-parameters (``vehicle0.x0``, ``ctrl1.has_left``, ...) with the mission's values as their start
-values; the signals our recorder keeps are its outputs (``vehicle0.x``, ``ctrl0.phase``, ...).
+oceans, the flow to the vehicles, what the links carry, everything the controllers read, the
+commands.  So every value a block reads is as fresh as in our master, and the broadcasts as
+old: the container's run is our master's, step for step (docs/ssp.md).  The mission's parameter
+values are the container's parameters (``vehicle0.x0``, ``ctrl1.has_left``, ...) with the
+mission's values as their start values; the signals our recorder keeps are its outputs (``vehicle0.x``, ``ctrl0.phase``, ...).
 """
 from __future__ import annotations
 
@@ -34,15 +34,18 @@ _FMI3_TYPE = {"Real": "Float64", "Integer": "Int32"}
 
 def _stage(conn: system_mod.Connection, roles: dict) -> int:
     """Where in our master's step a connection is read (system.build's schedule): the vehicle's
-    position to the ocean, the flow to the vehicle, anything to a controller, the commands."""
+    position to the ocean, the flow to the vehicle, the sender's signals to a link (with
+    ``[link]`` or on a relative law), anything to a controller, the commands."""
     src, dst = roles[conn.src[0]], roles[conn.dst[0]]
     if dst == system_mod.OCEAN:
         return 0
     if dst == system_mod.VEHICLE and src == system_mod.OCEAN:
         return 1
-    if dst == system_mod.CONTROLLER:
+    if dst == system_mod.LINK:
         return 2
-    return 3  # controller -> vehicle: u, recover
+    if dst == system_mod.CONTROLLER:
+        return 3
+    return 4  # controller -> vehicle: u, recover
 
 
 def _start_text(kind: str, value) -> str:

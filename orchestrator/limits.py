@@ -61,8 +61,11 @@ def estimate(mission: Mission, reference: bool = False) -> Work:
         fmu_steps = steps * sim.reference_substeps
         wall = fmu_steps * US_PER_REFERENCE_STEP * (1 + n / 64) * 1e-6
     else:
+        from .system import uses_links  # (system imports mission, which imports this lazily)
+
         # ocean, vehicle and controller per drifter, and a link per directed pair with [link]
-        fmu_steps = (3 * n + (2 * (n - 1) if mission.link is not None else 0)) * steps
+        # or for a relative law's ranges
+        fmu_steps = (3 * n + (2 * (n - 1) if uses_links(mission) else 0)) * steps
         wall = fmu_steps * US_PER_FMU_STEP * 1e-6
     file_bytes = records * (1 + 7 * n) * BYTES_PER_VALUE
     return Work(steps, fmu_steps, records, file_bytes, wall)

@@ -176,9 +176,10 @@ def check_name(mission: Mission) -> None:
 
 def role_fmus(mission: Mission, fmus: dict[str, Path] | None = None,
               blocks: dict | None = None) -> tuple[dict[str, Path], dict]:
-    """What an export puts in each role the mission uses (the link only with ``[link]``): our
-    FMU (built if missing or stale) unless ``blocks`` (default: the mission's ``[blocks.*]``)
-    swaps one in; returns (role -> FMU path, the swapped-in blocks)."""
+    """What an export puts in each role the mission uses (the link only with ``[link]`` or on a
+    relative law, whose ranges links measure): our FMU (built if missing or stale) unless
+    ``blocks`` (default: the mission's ``[blocks.*]``) swaps one in; returns (role -> FMU path,
+    the swapped-in blocks)."""
     fmus = dict(fmus or fmu_build.ensure_built())
     if blocks is None and mission.blocks:
         from .cosim import blocks_for
@@ -188,8 +189,9 @@ def role_fmus(mission: Mission, fmus: dict[str, Path] | None = None,
               or Path(b.path).resolve() != Path(fmus[role]).resolve()}
     for role, block in blocks.items():
         fmus[role] = block.path
-    roles = (*system_mod.ROLES, *((system_mod.LINK,) if mission.link is not None else ()))
-    if mission.link is not None and system_mod.LINK not in fmus:
+    linked = system_mod.uses_links(mission)
+    roles = (*system_mod.ROLES, *((system_mod.LINK,) if linked else ()))
+    if linked and system_mod.LINK not in fmus:
         fmus.update(fmu_build.ensure_built(blocks=(system_mod.LINK,)))
     return {role: fmus[role] for role in roles}, blocks
 

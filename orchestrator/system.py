@@ -28,7 +28,11 @@ With ``[link]`` every neighbour signal goes through a link instance per directed
 2b. link_i_side set the sender's x, v, a (its vehicle) and broadcast, and x_receiver;
                 get the held message, t_sent and range (fed to ctrl_i's <name>_<side> inputs)
 
-and stepped with the ocean and the controllers in 5.
+and stepped with the ocean and the controllers in 5.  A relative law (``[controller] law``,
+docs/relative_law.md) reads ranges instead of positions: its controller gets no x, v, a (own or
+the neighbours'; its own only while it estimates the wave), and without ``[link]`` an ideal link
+per directed pair measures the range at every step (no delay, loss or error) and carries nothing
+else, the broadcasts being wired directly.
 """
 from __future__ import annotations
 
@@ -37,7 +41,7 @@ from dataclasses import dataclass, field
 
 from fmus.model import autonomy, link, relative, sensors, signals
 from fmus.model.settings import SEED_MAX, Settings
-from .mission import Mission, MissionError
+from .mission import Mission
 
 OCEAN, VEHICLE, CONTROLLER, LINK = "wave_field", "drifter", "controller", "link"
 ROLES = (OCEAN, VEHICLE, CONTROLLER)  #: every mission's roles (LINK only with [link])
@@ -99,9 +103,22 @@ def link_parameters(mission: Mission, i: int, side: str) -> dict:
                 seed=lk.seed, stream=link_stream(i, side))
 
 
+def uses_links(mission: Mission) -> bool:
+    """Whether the system has link instances: with ``[link]``, or for a relative law's ranges
+    (an ideal ranging link per directed pair when the mission has no ``[link]``)."""
+    return mission.link is not None or mission.controller.law != "paper"
+
+
+def ranging_parameters(mission: Mission, i: int, side: str) -> dict:
+    """An ideal link: the range at every step, at once, exact (a relative law without ``[link]``;
+    the reference measures the same offsets from its own state at the same instant)."""
+    return dict(delay=0.0, period=mission.simulation.step, loss=0.0, range_sigma=0.0, seed=0,
+                stream=link_stream(i, side))
+
+
 def owned(i: int) -> tuple[str, ...]:
     """The names of every instance drifter i may have: its ocean, vehicle and controller and the
-    links into it (a mission with [link] only)."""
+    links into it (a mission with [link] or on a relative law only)."""
     return (*names(i), *(link_name(i, side) for side in signals.SIDES))
 
 
@@ -176,15 +193,15 @@ def build(mission: Mission) -> System:
     probe = (*sig.names(sig.FLOW), *(sig.GRADIENT_NAMES if extrapolated else ()),
              *sig.SAMPLE_NAMES)  # what the master reads of the ocean (the stamps for the controller)
     u, recover = sig.COMMAND.name, sig.RECOVER.name
-    # a relative law reads no absolute signal: its x, v, a and the neighbours' stay unconnected
-    # (own x, v, a only while it estimates the wave: Lemma 4.2 times displacements)
+    # a relative law reads no absolute signal: its own x, v, a (and the flow sample's fx and
+    # x_sample) and the neighbours' x, v, a stay unconnected, except its own while it estimates
+    # the wave (Lemma 4.2 times displacements); its ranges come from link blocks
     paper = mission.controller.law == "paper"
-    own = sig.OWN if paper or mission.plan.estimate else sig.RELATIVE_OWN
+    absolute = paper or mission.plan.estimate
+    own = sig.OWN if absolute else sig.RELATIVE_OWN
+    sample = ((sig.FLOW[0].name, *sig.SAMPLE_NAMES) if absolute
+              else tuple(n for n in sig.SAMPLE_NAMES if n != "x_sample"))
     neighbour = sig.NEIGHBOUR if paper else ()
-    if not paper:
-        raise MissionError(f"controller.law = {mission.controller.law!r}: the co-simulation "
-                           f"takes its ranges from the link blocks (issue 12.4), not there yet; "
-                           f"`drifters reference` runs it")
     instances, connections = [], []
     links = []  # the link instances, one per directed pair, along the line
     into = {}  # receiver's controller -> the links into it
@@ -205,7 +222,7 @@ def build(mission: Mission) -> System:
             wire((ocean, var), (vehicle, var))
         for var in sig.names(own):  # own state from the vehicle, fz from the ocean
             wire((vehicle if var in state else ocean, var), (ctrl, var))
-        for var in (sig.FLOW[0].name, *sig.SAMPLE_NAMES):  # the rest of fz's sample, stamped
+        for var in sample:  # the rest of fz's sample, stamped
             wire((ocean, var), (ctrl, var))
         for var in (sig.GRADIENT_NAMES[3:] if extrapolated else ()):  # fz's gradient
             wire((ocean, var), (ctrl, var))
@@ -219,18 +236,27 @@ def build(mission: Mission) -> System:
                     wire((their_vehicle, var), (ctrl, sig.neighbour_input(var, side)))
                 for var in heard:
                     wire((their_ctrl, var), (ctrl, sig.neighbour_input(var, side)))
-                continue
+                if paper:
+                    continue
             lk = link_name(i, side)
-            instances.append(Instance(lk, LINK, link_parameters(mission, i, side)))
             links.append(lk)
             into.setdefault(ctrl, []).append(lk)
-            for var in sig.names(sig.NEIGHBOUR):
-                wire((their_vehicle, var), (lk, var))
-            for var in heard:
-                wire((their_ctrl, var), (lk, var))
             wire((vehicle, position[0]), (lk, sig.RECEIVER.name))
-            for var in (*sig.names(sig.NEIGHBOUR), *heard):
-                wire((lk, sig.held(var)), (ctrl, sig.neighbour_input(var, side)))
+            if mission.link is None:
+                # a relative law without [link]: an ideal link block (no delay, a message every
+                # step, no loss, no error) that measures the range and carries nothing else
+                instances.append(Instance(lk, LINK, ranging_parameters(mission, i, side)))
+                wire((their_vehicle, position[0]), (lk, position[0]))
+            else:
+                instances.append(Instance(lk, LINK, link_parameters(mission, i, side)))
+                # the sender's x (the range's truth), v, a (the paper's law reads their held
+                # copies; a relative one does not) and broadcast
+                for var in sig.names(sig.NEIGHBOUR):
+                    wire((their_vehicle, var), (lk, var))
+                for var in heard:
+                    wire((their_ctrl, var), (lk, var))
+                for var in (*sig.names(neighbour), *heard):
+                    wire((lk, sig.held(var)), (ctrl, sig.neighbour_input(var, side)))
             for var in sig.names(sig.MESSAGE):
                 wire((lk, var), (ctrl, sig.neighbour_input(var, side)))
         wire((ctrl, u), (vehicle, u))

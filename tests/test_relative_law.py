@@ -6,6 +6,7 @@ import json
 import math
 import pathlib
 import random
+import zipfile
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from hypothesis import given, settings as hyp_settings, strategies as st
 
 from fmus.model import autonomy, relative, wave
 from fmus.model.settings import Settings
-from orchestrator import cosim, mission as mission_mod, reference
+from orchestrator import cosim, mission as mission_mod, reference, system
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -208,14 +209,6 @@ def test_relative_law_rendezvouses_on_fig3_with_no_position_input():
     assert 1.0 < res["x"][-1].mean() < 50.0
 
 
-def test_until_the_link_blocks_land_the_cosimulation_refuses_a_relative_law_in_one_line():
-    from orchestrator import system
-
-    with pytest.raises(mission_mod.MissionError) as err:
-        system.build(shortened("fig2_rendezvous", "relative"))
-    assert str(err.value).startswith("controller.law = 'relative'") and "\n" not in str(err.value)
-
-
 # --- the switching law's memory ------------------------------------------------------------------
 
 def test_the_switching_law_flips_only_when_the_gaps_grow_and_never_within_its_dwell():
@@ -244,3 +237,238 @@ def test_an_unknown_law_is_one_line_naming_the_key_and_the_choices():
 def test_the_law_travels_through_the_fmu_parameters(law):
     s = Settings(law=relative.LAWS[law])
     assert Settings.from_parameters(s.to_parameters()).law == relative.LAWS[law]
+
+
+# --- in co-simulation: no absolute input connected, garbage in every one changes nothing ---------
+
+#: every absolute signal a controller could read: its own x, v, a, the flow sample's fx and
+#: x_sample (Lagrangian v = fx; the probe's x), and the neighbours' x, v, a
+ABSOLUTE = ("x", "v", "a", "fx", "x_sample",
+            *(f"{n}_{side}" for side in ("left", "right") for n in ("x", "v", "a")))
+
+
+def absolute_inputs(m):
+    """The connections into a controller's absolute inputs, and the system."""
+    sysm = system.build(m)
+    return sorted(c.dst for c in sysm.connections
+                  if c.dst[0].startswith("ctrl") and c.dst[1] in ABSOLUTE), sysm
+
+
+def with_link(m_table, **link):
+    m_table["link"] = {"delay": 2.0, "period": 4.0, **link}
+    return m_table
+
+
+def relative_table(name="fig2_rendezvous", law="relative", **simulation):
+    table = mission_mod.read_table(EXAMPLES / f"{name}.toml")
+    table["controller"]["law"] = law
+    table["simulation"].update(simulation)
+    return table
+
+
+def test_a_relative_controller_has_no_absolute_input_connected_and_its_ranges_from_links():
+    rel = shortened("fig2_rendezvous", "relative")
+    connected, sysm = absolute_inputs(rel)
+    assert connected == []
+    fed = {c.dst: c.src for c in sysm.connections}
+    n = len(rel.drifters)
+    for i in range(n):
+        for side in ("left", "right"):
+            src = fed.get((f"ctrl{i}", f"range_{side}"))
+            # a line end has no neighbour on that side; every other range comes from a link
+            assert (src is None) == ((i == 0 and side == "left") or (i == n - 1 and side == "right"))
+            if src is not None:
+                assert src == (system.link_name(i, side), "range")
+                assert fed[(f"ctrl{i}", f"t_sent_{side}")] == (src[0], "t_sent")
+    links = [inst for inst in sysm.instances if inst.role == system.LINK]
+    assert len(links) == 2 * (n - 1)
+    assert all(inst.parameters["delay"] == 0.0 and inst.parameters["loss"] == 0.0
+               and inst.parameters["range_sigma"] == 0.0
+               and inst.parameters["period"] == rel.simulation.step for inst in links)
+    # the paper's law: every one of them connected (the check above can fail)
+    paper = absolute_inputs(shortened("fig2_rendezvous", "paper"))[0]
+    assert len(paper) == 5 * n + 3 * 2 * (n - 1)
+    # estimating: its own x, v, a (and the sample's fx, x_sample) for Lemma 4.2, no neighbour's
+    est = absolute_inputs(mission_mod.from_table(relative_table("fig2")))[0]
+    assert {name for _, name in est} == {"x", "v", "a", "fx", "x_sample"} and len(est) == 5 * n
+    # over [link]: the links' held positions are not wired to it either
+    over = mission_mod.from_table(with_link(relative_table()))
+    connected, sysm = absolute_inputs(over)
+    assert connected == []
+    assert sum(inst.role == system.LINK for inst in sysm.instances) == 2 * (n - 1)
+    assert [c.dst for c in sysm.connections if c.src[1] == "x_held"] == []
+
+
+def garbage_cosim(m, fmus, fill=None):
+    """The co-simulation of ``m``; with ``fill`` (name -> value) every controller's absolute inputs
+    are set to it after every set of its inputs (whether connected or not)."""
+    from orchestrator.master import Master
+    from orchestrator.observers.recorder import Recorder
+    from orchestrator.run import drive
+
+    class Poisoned(cosim.CosimStepper):
+        def setup(self):
+            super().setup()
+            if fill is None:
+                return
+            for inst in self.master.system.instances:
+                if inst.role != system.CONTROLLER:
+                    continue
+                live = self.master.instances[inst.name]
+                names = [n for n in ABSOLUTE if n in live.image.variables]
+                vrs = [live.image.variables[n].valueReference for n in names]
+                values = [fill[n] for n in names]
+
+                def poisoned(call, t, slave=live.slave, vrs=vrs, values=values):
+                    status = call()
+                    slave.setReal(vrs, values)
+                    return status
+
+                self.master.manipulate(inst.name, "fmi2SetReal", poisoned)
+
+    master = Master(system.build(m), cosim.blocks_for(m, fmus))
+    return drive(m, Poisoned(m, master), Recorder(m, "co-simulation"))
+
+
+@pytest.fixture(scope="module")
+def fig2_relative(fmus):
+    """Fig. 2 (four drifters, the wave given) on the relative law, 100 s at its 0.1 s step, in
+    co-simulation and in the reference (which hands the controllers NaN for every position)."""
+    m = shortened("fig2_rendezvous", "relative", stop_time=100.0)
+    return m, garbage_cosim(m, fmus), reference.simulate(m)
+
+
+@pytest.fixture(scope="module")
+def fig3_relative(fmus):
+    """Fig. 3's first three drifters (drag, c/m = 4) on the relative law, 100 s at 0.1 s."""
+    m = shortened("fig3", "relative", drifters=3, stop_time=100.0)
+    return m, garbage_cosim(m, fmus), reference.simulate(m)
+
+
+@pytest.mark.parametrize("case", ["fig2_relative", "fig3_relative"])
+def test_nan_or_garbage_in_every_absolute_input_changes_nothing_bit_for_bit(fmus, case, request):
+    """The test that gives the controllers no position at all: in every absolute input of every
+    controller, set after each of its sets, NaN (Fig. 2: any arithmetic read would poison the
+    command) or large finite garbage (Fig. 3, drag: any comparison read would take another
+    branch): the records are the same bits as with the inputs left at their start values."""
+    m, clean, _ = request.getfixturevalue(case)
+    assert clean.error is None
+    if case == "fig2_relative":
+        fill = {n: math.nan for n in ABSOLUTE}
+    else:
+        rng = random.Random(12)
+        fill = {n: rng.choice((-1, 1)) * rng.uniform(1e5, 1e7) for n in ABSOLUTE}
+    run = garbage_cosim(m, fmus, fill)
+    assert run.error is None
+    assert records_digest(run) == records_digest(clean)
+    assert np.ptp(clean["w"]) > 0.05  # it did steer
+
+
+def test_the_paper_controller_given_garbage_positions_does_not_run_the_same(fmus):
+    """The check above can fail: the paper's law reads them (NaN: its command is NaN)."""
+    m = shortened("fig2_rendezvous", "paper", stop_time=5.0)
+    run = garbage_cosim(m, fmus, {n: math.nan for n in ABSOLUTE})
+    assert run.error is not None and "ctrl" in run.error and "= nan" in run.error
+
+
+@pytest.mark.parametrize("case", ["fig2_relative", "fig3_relative"])
+def test_relative_cosimulation_agrees_with_the_reference(case, request):
+    """The co-simulation (controllers without any absolute input) against the reference (NaN
+    for every absolute signal), both sampled at the same communication points.
+
+    x: what remains is the coupling error (the flow extrapolated along the path against RK4):
+    the paper's law on this set-up and step is 2.8 mm off its reference over 300 s
+    (docs/math.md); we allow 5 mm.  Heights: the depth law (12) is a sampled sliding mode: once
+    on the surface, each step moves d = cos(pi z/H) by C h towards w and |d - w| <= C h, so two
+    runs may sit up to 2 C h apart in d (one zig-zag: up to 2 H C h / (pi S) in z, ~1 m on
+    Fig. 3) on top of what their targets w differ by; most records show no such skip and agree
+    to the coupling level."""
+    m, run, ref = request.getfixturevalue(case)
+    assert run.error is None and ref.error is None
+    assert np.array_equal(run.times, ref.times)
+    assert np.abs(run["x"] - ref["x"]).max() < 0.005
+    H, C, h = m.wave.H, m.controller.C, m.simulation.step
+    d_run, d_ref = np.cos(np.pi * run["z"] / H), np.cos(np.pi * ref["z"] / H)
+    chatter = np.abs(run["w"] - ref["w"]) + 2 * C * h * 1.05
+    assert np.all(np.abs(d_run - d_ref) <= chatter)
+    assert np.median(np.abs(run["z"] - ref["z"])) < 0.005
+    assert np.all(np.isfinite(run["u"])) and np.ptp(run["w"]) > 0.05
+
+
+def test_a_sharded_relative_run_records_what_one_process_records(fmus, fig2_relative):
+    """Over two processes the links into a drifter live in its shard and read the neighbour's x
+    at the exchange: the same records, bit for bit."""
+    import multiprocessing
+
+    m, one, _ = fig2_relative
+    many = cosim.simulate(m, fmus, processes=2)
+    assert many.error is None and records_digest(many) == records_digest(one)
+    assert many.fmu_steps == one.fmu_steps
+    assert multiprocessing.active_children() == []
+
+
+# --- `drifters run`: the whole shortened mission, direct and over lossy delayed links ----------
+
+CLI_SHORT = ["simulation.step=1.0", "simulation.stop_time=1500", "simulation.tolerance=0.5",
+             "mission.surface=true", "mission.dwell_time=20", "controller.law=relative"]
+LOSSY = ["link.delay=2.0", "link.period=4.0", "link.loss=0.2", "link.seed=1"]
+
+
+@pytest.mark.parametrize("links", [[], LOSSY], ids=["direct", "lossy links"])
+def test_drifters_run_on_the_relative_law_meets_and_surfaces_together(fmus, tmp_path, links):
+    """Fig. 2's set-up (shortened: 1 s step, 0.5 m tolerance, 20 s dwell, surfacing) through the
+    command line; over links the ranges are 2 s old, one every 4 s, 20 % lost (seeded)."""
+    import subprocess
+    import sys
+
+    args = [a for kv in CLI_SHORT + links for a in ("--set", kv)]
+    res = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run",
+                          EXAMPLES / "fig2_rendezvous.toml", "--out", tmp_path, "--no-plots",
+                          "--fmu-dir", pathlib.Path(fmus["controller"]).parent, *args],
+                         capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert res.returncode == 0, res.stderr
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["error"] is None and s["source"] == "co-simulation"
+    assert s["t_rendezvous_s"] is not None and s["t_rendezvous_s"] < 1000.0
+    assert [d["phase"] for d in s["drifters"]] == ["done"] * 4  # all surfaced ...
+    assert s["surface_point"]["spread_m"] < 0.5  # ... together
+    assert 0.0 < s["surface_point"]["x"] < 80.0  # inside the initial range (Lemma 5.1)
+
+
+# --- the exports carry the link blocks: the one-FMU container and fmpy.ssp run it ---------------
+
+def test_the_one_fmu_export_of_a_relative_mission_is_our_run_record_for_record(
+        fmus, fig2_relative, tmp_path):
+    """fmpy's FMU container with the ideal ranging links inside, its connections in our call
+    order (the links' inputs before the controllers read them): our records to the last bit."""
+    from fmpy import simulate_fmu
+
+    from orchestrator import fmu_export
+
+    m, ours, _ = fig2_relative
+    one = fmu_export.export_fmu(m, tmp_path, fmus)
+    with zipfile.ZipFile(one) as zf:
+        assert "resources/link/modelDescription.xml" in zf.namelist()
+    res = simulate_fmu(str(one), stop_time=30.0, output_interval=m.simulation.record_interval)
+    n = len(res["time"])
+    assert n == 31 and np.allclose(res["time"], ours.times[:n])
+    for sig in ("x", "z", "u"):
+        prefix = "ctrl" if sig == "u" else "vehicle"
+        got = np.stack([res[f"{prefix}{i}.{sig}"] for i in range(len(m.drifters))], axis=1)
+        np.testing.assert_array_equal(got, ours[sig][:n])
+
+
+def test_fmpy_ssp_runs_the_exported_relative_mission(fmus, fig2_relative, tmp_path):
+    """A Jacobi master (ranges one step old, their send times say so) for 10 s: the drifters
+    hear their ranges and steer (without them they would hold their depths) as ours do."""
+    from orchestrator import ssp, ssp_tools
+
+    m, ours, _ = fig2_relative
+    archive = ssp.export(m, tmp_path, fmus)
+    assert (tmp_path / "link.fmu").exists()
+    run = ssp_tools.run_fmpy(archive, m.simulation.step, 10.0)
+    k = int(np.flatnonzero(np.isclose(ours.times, 10.0))[0])
+    start = np.array([d.z for d in m.drifters])
+    assert np.abs(ours["z"][k] - start).max() > 5.0  # they steer ...
+    assert np.abs(run.z - ours["z"][k]).max() < 1.0  # ... and in fmpy.ssp as in ours
+    assert np.abs(run.x - ours["x"][k]).max() < 0.05

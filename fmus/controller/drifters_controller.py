@@ -76,14 +76,25 @@ class Controller(Slave):
         super().set_real(vrs, values)
         self._t_in = self._time
 
+    def _absolute(self) -> bool:
+        """Whether this controller reads absolute signals now: the paper's law always, a relative
+        one only while it estimates the wave.  Otherwise its x, v, a, the neighbours' and the flow
+        sample's fx and x_sample may be unconnected (start values) or garbage: none is read."""
+        return self.logic.observer is None or self.logic.phase == autonomy.ESTIMATE
+
+    def _speed(self):
+        """A bound on how fast the drifter moves [m/s] (to tell its own flow sample): water,
+        command and engine speeds, and its horizontal speed where it reads one."""
+        return ((abs(self.v) if self._absolute() else 0.0) + abs(self.fz) + abs(self.u)
+                + abs(self.logic.s.M))
+
     def _sample(self, dt):
         """The estimator's sample: None (the own signals: the flow was taken here and now, or
         carries no stamp), the stamped flow sample, or () if it is not new or not this drifter's."""
-        if self.t_sample <= sampling.NO_STAMP:
-            return None
-        speed = abs(self.v) + abs(self.fz) + abs(self.u) + abs(self.logic.s.M)
+        if self.t_sample <= sampling.NO_STAMP or self.logic.phase != autonomy.ESTIMATE:
+            return None  # (only the estimation takes samples)
         off = sampling.offset(self._t_in, self.x, self.z, self.t_sample, self.x_sample,
-                              self.z_sample, 2.0 * dt, speed)
+                              self.z_sample, 2.0 * dt, self._speed())
         if off is None or self.t_sample <= self._last_sample:
             return ()
         self._last_sample = self.t_sample
@@ -94,10 +105,11 @@ class Controller(Slave):
     def _fz_at(self, t, x, z):
         """The vertical water velocity at (t, x, z): the fz input, brought there to first order
         with its gradient when its stamps say it was taken elsewhere or at another time (a Jacobi
-        master); as given in our master, or without stamps or gradient."""
-        speed = abs(self.v) + abs(self.fz) + abs(self.u) + abs(self.logic.s.M)
-        off = sampling.offset(t, x, z, self.t_sample, self.x_sample, self.z_sample,
-                              2.0 * self._dt, speed)
+        master); as given in our master, or without stamps or gradient.  ``x`` None: at the
+        sample's own x (a controller without absolute position: no x offset, none read)."""
+        x_s = 0.0 if x is None else self.x_sample
+        off = sampling.offset(t, 0.0 if x is None else x, z, self.t_sample, x_s, self.z_sample,
+                              2.0 * self._dt, self._speed())
         if off is None or off == (0.0, 0.0, 0.0):
             return self.fz
         dx, dz, dt = off
@@ -120,12 +132,11 @@ class Controller(Slave):
     def refresh(self):
         if self.logic is None:
             return
+        absolute = self._absolute()
         x, z, v, xl, vl, xr, vr = (self.x, self.z, self.v, self.x_left, self.v_left, self.x_right,
                                    self.v_right)
         late = self._time - self._t_in
-        # a relative law has no x (unconnected): its flow sample is taken at its own x
-        here = self.x_sample if self.logic.observer is not None else x
-        fz = self._fz_at(self._t_in, here, z)
+        fz = self._fz_at(self._t_in, x if absolute else None, z)
         if late != 0.0:
             # inputs set before the last step (a Jacobi master): the state they describe, brought
             # to this FMU's time to first order (own depth rate: the flow plus the last command),
@@ -134,7 +145,7 @@ class Controller(Slave):
             if not self.logic.s.links:  # over links their send times say how old they are
                 xl, vl = xl + vl * late, vl + self.a_left * late
                 xr, vr = xr + vr * late, vr + self.a_right * late
-            fz = self._fz_at(self._time, here if self.logic.observer is not None else x, z)
+            fz = self._fz_at(self._time, x if absolute else None, z)
         self.u, self.w, self.e = self.logic.command(
             self._time, x, z, v, self.a, fz, xl, vl, self.a_left, xr, vr, self.a_right,
             self.t_sent_left, self.t_sent_right, ranges=self.ranges())
