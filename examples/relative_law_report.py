@@ -5,7 +5,9 @@ controller NaN for every position once its estimation is over).
     python examples/relative_law_report.py [--quick] [--cosim]
 
 prints the markdown table (a few minutes; --quick: Fig. 2 and the three-drifter Fig. 3 only;
---cosim: also the co-simulation of each mission, for the relative laws).
+--cosim: also the co-simulation of each mission (what `drifters run` runs: the controllers with
+no absolute input connected, their ranges from link blocks), and a second table of how far it
+is from the reference).
 """
 from __future__ import annotations
 
@@ -80,16 +82,31 @@ def row(label, law, source, res, wall):
             f"{'yes' if crossed > 0 else f'no ({crossed:.3g} m)'} | {surf} | {wall:.0f} s |")
 
 
+def difference(label, law, run, ref):
+    """A row of the co-simulation against the reference: the same records, compared."""
+    n = min(len(run.t), len(ref.t))
+    dx = np.abs(run["x"][:n] - ref["x"][:n])
+    dz = np.abs(run["z"][:n] - ref["z"][:n])
+    a, b = run.summary(), ref.summary()
+    show = lambda v: "-" if v is None else f"{v:.0f} s"  # noqa: E731
+    mx = lambda s: (s["meeting_point"] or {}).get("x", float("nan"))  # noqa: E731
+    return (f"| {label} | {law} | {show(a['t_rendezvous_s'])} / {show(b['t_rendezvous_s'])} | "
+            f"{a['spread_m']:.3g} / {b['spread_m']:.3g} m | {abs(mx(a) - mx(b)):.3g} m | "
+            f"{dx.max():.3g} m | {dx[-1].max():.3g} m | {np.median(dz):.3g} m | {dz.max():.3g} m |")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--cosim", action="store_true")
     ap.add_argument("--only", type=int, nargs="*", help="mission numbers to run (0-based)")
     ap.add_argument("--laws", nargs="*", default=LAWS, choices=LAWS)
+    ap.add_argument("--signed-only", action="store_true", help="no unsigned-range runs")
     args = ap.parse_args(argv)
     print("| mission | law | run | spread < tolerance from | final spread | meeting point (x, z) "
           "| order kept before | surfaced (time, spread) | wall |")
     print("|---|---|---|---|---|---|---|---|---|")
+    diffs = []
     for j, (label, table) in enumerate(MISSIONS):
         if (args.quick and j not in QUICK) or (args.only is not None and j not in args.only):
             continue
@@ -97,14 +114,24 @@ def main(argv=None):
             t = {**table, "controller": {**table["controller"], "law": law}}
             m = mission_mod.from_table(t, f"{label} {law}")
             runs = [("reference", reference.simulate)]
-            if law == "relative" and j in UNSIGNED:
+            if law == "relative" and j in UNSIGNED and not args.signed_only:
                 runs.append(("reference, unsigned ranges", unsigned))
-            if args.cosim and law != "paper":
+            if args.cosim:
                 runs.append(("co-simulation", cosim.simulate))
+            done = {}
             for source, sim in runs:
                 t0 = time.perf_counter()
-                res = sim(m)
+                res = done[source] = sim(m)
                 print(row(label, law, source, res, time.perf_counter() - t0), flush=True)
+            if args.cosim:
+                diffs.append(difference(label, law, done["co-simulation"], done["reference"]))
+    if diffs:
+        print()
+        print("| mission | law | spread < tolerance from: co-sim / reference | final spread: "
+              "co-sim / reference | meeting points apart | max abs x diff | at the end | "
+              "median abs z diff | max abs z diff |")
+        print("|---|---|---|---|---|---|---|---|---|")
+        print("\n".join(diffs))
 
 
 if __name__ == "__main__":

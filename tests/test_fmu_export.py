@@ -100,15 +100,21 @@ def test_the_one_fmu_holds_every_instance_connection_and_parameter(one_fmu, meet
     assert "No problems found" in res.stdout, res.stdout + res.stderr
 
 
-def test_connections_are_copied_in_our_masters_call_order(meet, fmus):
-    roles = {i.name: i.role for i in system.build(meet).instances}
-    stages = [fmu_export._stage(c, roles) for c in system.build(meet).connections]
-    assert sorted(set(stages)) == [0, 1, 2, 3]
-    config = fmu_export.configuration(meet, {r: fmus[r] for r in system.ROLES})
+@pytest.mark.parametrize("law", ["paper", "relative"])
+def test_connections_are_copied_in_our_masters_call_order(meet, fmus, law):
+    """Positions, flow, what the links carry (a relative law's ranging links), the controllers'
+    inputs, the commands."""
+    m = mission.from_table({**MEET, "controller": {**MEET["controller"], "law": law}})
+    sys_ = system.build(m)
+    roles = {i.name: i.role for i in sys_.instances}
+    stages = [fmu_export._stage(c, roles) for c in sys_.connections]
+    assert sorted(set(stages)) == ([0, 1, 3, 4] if law == "paper" else [0, 1, 2, 3, 4])
+    roles_used = (*system.ROLES, *((system.LINK,) if law != "paper" else ()))
+    config = fmu_export.configuration(m, {r: fmus[r] for r in roles_used})
     got = [fmu_export._stage(system.Connection((c.startElement.name, ""),
                                                (c.endElement.name, "")), roles)
            for c in config.connections]
-    assert got == sorted(got)  # positions, flow, the controllers' inputs, the commands
+    assert got == sorted(got)
 
 
 def test_outputs_in_initialisation_mode_follow_the_parameters_set():
