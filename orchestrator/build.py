@@ -21,7 +21,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from . import export_library, validated
+from . import export_library, fmu_bytecode, validated
 
 ROOT = Path(__file__).resolve().parents[1]
 FMU_SOURCES = ROOT / "fmus"
@@ -107,6 +107,7 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]
                                               project_files=[core]))
         if lib is not None:
             export_library.install(built[-1], lib)
+        fmu_bytecode.add(built[-1])  # no compiling at every run in the host (fmu_bytecode.py)
         from fmpy.validation import validate_fmu
 
         validated.record_path(built[-1]).unlink(missing_ok=True)
@@ -120,7 +121,7 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]
 def _stale(block: str, directory: Path) -> bool:
     path = fmu_path(block, directory)
     sources = _sources(block) + [Path(__file__), Path(export_library.__file__),
-                                 export_library.PATCH]
+                                 export_library.PATCH, Path(fmu_bytecode.__file__)]
     return not path.exists() or path.stat().st_mtime < max(f.stat().st_mtime for f in sources)
 
 

@@ -1,7 +1,11 @@
-"""What `drifters build` puts next to each FMU so that set-up does less: a record of the full
-validation (orchestrator/validated.py)."""
+"""What `drifters build` puts next to and into each FMU so that set-up does less: a record of the
+full validation (orchestrator/validated.py), and compiled bytecode (orchestrator/fmu_bytecode.py)."""
 from __future__ import annotations
 
+import importlib.util
+import subprocess
+import sys
+import zipfile
 from pathlib import Path
 
 from fmu_surgery import altered
@@ -39,3 +43,46 @@ def test_a_record_does_not_cover_a_changed_description(fmus, tmp_path):
     problems = contract.check(bad, "wave_field")
     assert problems and all("fmpy validation" in p and "bogus" in p for p in problems), problems
     assert contract.check(ours, "wave_field") == []
+
+
+def test_every_python_source_in_an_fmu_has_a_checked_hash_pyc_of_exactly_that_source(fmus):
+    for fmu in fmus.values():
+        with zipfile.ZipFile(fmu) as z:
+            names = set(z.namelist())
+            sources = [n for n in names if n.startswith("resources/") and n.endswith(".py")]
+            assert len(sources) > 20, fmu  # the model package, the slave base, pythonfmu's runtime
+            for name in sources:
+                pyc = z.read(importlib.util.cache_from_source(name))
+                assert pyc[:4] == importlib.util.MAGIC_NUMBER, name
+                assert int.from_bytes(pyc[4:8], "little") == 0b11, name  # hash-based, checked
+                assert pyc[8:16] == importlib.util.source_hash(z.read(name)), name
+
+
+HOST = """
+import importlib._bootstrap_external as be, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+compiled = []
+original = be.SourceLoader.source_to_code
+be.SourceLoader.source_to_code = lambda self, data, path, *a, **k: (
+    compiled.append(path), original(self, data, path, *a, **k))[1]
+for path in sys.argv[1:]:
+    md = read_model_description(path)
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), instanceName="a",
+                  modelIdentifier=md.coSimulation.modelIdentifier)
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    s.doStep(0.0, 0.1)
+print(sum("/resources/" in p for p in compiled))
+"""
+
+
+def test_a_host_compiles_none_of_an_fmus_modules(fmus):
+    """Freshly extracted (as every fmpy run does), the FMUs' modules load from their pycs: the
+    same instantiation compiled 81 source files before (0.28 s of CPU here)."""
+    res = subprocess.run([sys.executable, "-c", HOST, *map(str, fmus.values())],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split()[-1] == "0", res.stdout

@@ -4,6 +4,7 @@ They are matplotlib Figures (no pyplot, no backend forced); the command line's p
 them as PNGs and a GIF a person can read.
 """
 import json
+import os
 import pathlib
 import subprocess
 import sys
@@ -180,3 +181,25 @@ def test_the_cli_draws_every_figure_in_its_plot_process(tmp_path, fmus):
     for name in ("trajectories.png", "timeseries.png", "flowfield.png", "mission.gif"):
         assert (out / name).stat().st_size > 1000, name
     assert json.loads((out / "summary.json").read_text())["phase_end_s"]["estimate"] == 173.0
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="the split forks: POSIX only")
+def test_the_plot_process_splits_the_figures_over_two_processes_and_reports_a_failed_half(
+        tmp_path, capfd):
+    from orchestrator.observers import plot_process
+
+    def job(k):
+        return lambda: (tmp_path / f"job{k}").write_text(str(os.getpid()))
+
+    plot_process._run([job(k) for k in range(3)], split=True)
+    pids = {(tmp_path / f"job{k}").read_text() for k in range(3)}
+    assert len(pids) == 2 and str(os.getpid()) in pids  # this process and one fork, all drawn
+
+    def broken():
+        raise ValueError("no such colormap")
+
+    with pytest.raises(plot_process._Reported):  # the fork draws the odd jobs: job 1 fails
+        plot_process._run([job(0), broken, job(2)], split=True)
+    assert "ValueError: no such colormap" in capfd.readouterr().err
+    plot_process._run([job(0), job(1)], split=False)  # unsplit: all here
+    assert (tmp_path / "job1").read_text() == str(os.getpid())

@@ -95,6 +95,9 @@ class Controller(Slave):
         """The vertical water velocity at (t, x, z): the fz input, brought there to first order
         with its gradient when its stamps say it was taken elsewhere or at another time (a Jacobi
         master); as given in our master, or without stamps or gradient."""
+        t_s = self.t_sample
+        if t_s <= sampling.NO_STAMP or (t_s == t and self.x_sample == x and self.z_sample == z):
+            return self.fz  # no stamp, or taken here and now (our master): per step, no more
         speed = abs(self.v) + abs(self.fz) + abs(self.u) + abs(self.logic.s.M)
         off = sampling.offset(t, x, z, self.t_sample, self.x_sample, self.z_sample,
                               2.0 * self._dt, speed)

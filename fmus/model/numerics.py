@@ -42,6 +42,8 @@ def sgn(x):
 
 def sat(x, M):
     """sat(x, M) = M if x > M, -M if x < -M, else x (ERRATA 1 fixes the printed x < M)."""
+    if type(x) is float:  # the FMUs' per-step path: no namespace lookup
+        return -M if x < -M else M if x > M else x
     return math_for(x).clip(x, -M, M)
 
 

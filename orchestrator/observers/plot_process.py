@@ -2,9 +2,10 @@
 
 The child starts with the run: it imports matplotlib and draws flowfield.png (which needs only the
 mission) while the parent steps the FMUs, then waits for the run's Results (pickled over its
-stdin) and draws trajectories.png, timeseries.png (and mission.gif).  The parent writes the
-summary meanwhile and waits for the child before it reports, so every file exists when the
-command returns; on a second core the run's wall clock pays only the last figures' drawing.
+stdin) and draws trajectories.png, timeseries.png (and mission.gif), half of them in a fork of
+itself when there is a second core.  The parent writes the summary meanwhile and waits for the
+child before it reports, so every file exists when the command returns; the run's wall clock
+pays only the slower half of the last figures' drawing.
 
 The child ignores Ctrl-C (the parent decides: it closes the pipe, and a child that gets no Results
 exits without drawing them); it also exits when the parent dies, for the same reason.
@@ -65,8 +66,9 @@ class PlotProcess:
         return [f"plots not written: {lines[-1] if lines else f'plot process exited {code}'}"]
 
 
-def draw(message: tuple, results=None) -> None:
-    """What the child does for one run (also callable in-process)."""
+def draw(message: tuple, results=None, split: bool = False) -> None:
+    """What the child does for one run (also callable in-process).  ``split``: draw the
+    record figures in two processes (a fork of this one, which has matplotlib loaded and warm)."""
     _, mission, out, animate = message
     out = Path(out)
     from . import plots
@@ -77,12 +79,52 @@ def draw(message: tuple, results=None) -> None:
         results = _receive()
         if results is None:
             return
-    for name, figure in plots.FIGURES.items():
-        plots.save(figure(results), out / f"{name}.png")
+    jobs = [lambda name=name, figure=figure: plots.save(figure(results), out / f"{name}.png")
+            for name, figure in plots.FIGURES.items()]
     if animate:
         from .animation import animate as write_gif
 
-        write_gif(results, out / "mission.gif")
+        jobs.append(lambda: write_gif(results, out / "mission.gif"))
+    _run(jobs, split and _cores() > 1 and hasattr(os, "fork"))
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _run(jobs, split: bool) -> None:
+    """Run the drawing jobs, half of them in a forked copy of this process when ``split``: the
+    run's wall clock then pays the slower half, not the sum (the figures are independent)."""
+    if not split or len(jobs) < 2:
+        for job in jobs:
+            job()
+        return
+    theirs, mine = jobs[1::2], jobs[0::2]
+    pid = os.fork()
+    if pid == 0:  # the copy: draw its half, report a failure on the shared stderr, never return
+        code = 0
+        try:
+            for job in theirs:
+                job()
+        except BaseException as exc:  # noqa: BLE001 - one line for the parent to show
+            print(f"{type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
+            code = 1
+        finally:
+            os._exit(code)
+    try:
+        for job in mine:
+            job()
+    finally:
+        _, status = os.waitpid(pid, 0)
+    if status:
+        raise _Reported(status)
+
+
+class _Reported(Exception):
+    """The forked half failed and has already written its one line."""
 
 
 def _warm_up(plots, mission) -> None:
@@ -121,7 +163,9 @@ def main() -> int:
     except EOFError:
         return 0
     try:
-        draw(message)
+        draw(message, split=True)
+    except _Reported:
+        return 1
     except Exception as exc:  # one line for the parent to show
         print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
