@@ -487,7 +487,6 @@ def cmd_reference(args) -> int:
 def cmd_sweep(args) -> int:
     from . import limits, sweep
     from .mission import MissionError
-    from .outdir import OutputDir
 
     if args.workers is not None and not 1 <= args.workers <= 1024:
         raise MissionError(f"--workers: must be in [1, 1024], got {args.workers}")
@@ -506,9 +505,8 @@ def cmd_sweep(args) -> int:
             except Exception as exc:
                 raise type(exc)(f"{plan.path}: mission {m.name}: {exc}") from None
     out = _out(args, plan.path.stem)
-    directory = OutputDir(out)
     started = {"yes": False}
-    try:
+    with _output_dir(out, lambda: not started["yes"]):
         with contextlib.ExitStack() as stack:
 
             def connect():  # only if a mission is left to run
@@ -525,12 +523,6 @@ def cmd_sweep(args) -> int:
                 signum = getattr(exc, "signum", None)
                 return _fail(f"interrupted ({signal_name(signum)}); finished rows are in "
                              f"{out / 'sweep.csv'}", exit_code(signum))
-    except BaseException as exc:
-        if not started["yes"] and _classify(exc)[0] == EXIT_BAD_INPUT:
-            directory.abandon()
-        raise
-    finally:
-        directory.release()
     if not args.no_plots:
         sweep.plot(plan, outcome.rows, out / "sweep.png")
     ours = [r for r in outcome.rows if r["key"] in {p.key for p in plan.points}]
@@ -554,9 +546,25 @@ def cmd_build(args) -> int:
     return 0
 
 
+@contextlib.contextmanager
+def _output_dir(path, abandon_on_bad_input=lambda: True):
+    """The output folder, locked while a command writes it; bad input that stops the command
+    (and ``abandon_on_bad_input()`` agrees) removes what it began, as if it had never run."""
+    from .outdir import OutputDir
+
+    directory = OutputDir(str(path))
+    try:
+        yield directory
+    except BaseException as exc:
+        if _classify(exc)[0] == EXIT_BAD_INPUT and abandon_on_bad_input():
+            directory.abandon()
+        raise
+    finally:
+        directory.release()
+
+
 def cmd_export(args) -> int:
     from . import ssp
-    from .outdir import OutputDir
 
     mission = _load(args)
     ssp.check_name(mission)
@@ -564,15 +572,8 @@ def cmd_export(args) -> int:
     blocks = _check_blocks(mission, fmus)
     if args.fmu:
         return _export_fmu(mission, Path(args.dir), fmus, blocks)
-    directory = OutputDir(args.dir)
-    try:
+    with _output_dir(args.dir):
         archive = ssp.export(mission, Path(args.dir), fmus, blocks=blocks)
-    except BaseException as exc:
-        if _classify(exc)[0] == EXIT_BAD_INPUT:
-            directory.abandon()
-        raise
-    finally:
-        directory.release()
     errors = ssp.validate(ssp.read_ssd(archive))
     if errors:  # our bug, not the user's input
         return _fail(f"{archive}: SystemStructure.ssd does not validate: {errors[0]}",
@@ -587,17 +588,9 @@ def cmd_export(args) -> int:
 def _export_fmu(mission, directory: Path, fmus, blocks) -> int:
     """``export --fmu``: the mission as one co-simulation FMU (orchestrator/fmu_export.py)."""
     from . import fmu_export
-    from .outdir import OutputDir
 
-    out = OutputDir(str(directory))
-    try:
+    with _output_dir(directory):
         path = fmu_export.export_fmu(mission, directory, fmus, blocks=blocks)
-    except BaseException as exc:
-        if _classify(exc)[0] == EXIT_BAD_INPUT:
-            out.abandon()
-        raise
-    finally:
-        out.release()
     sim = mission.simulation
     print(f"{mission.name}: {path} (one co-simulation FMU, fmpy's container: "
           f"{len(mission.drifters)} drifters, {3 * len(mission.drifters)} instances; fixed step "
