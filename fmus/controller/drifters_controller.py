@@ -79,8 +79,14 @@ class Controller(Slave):
     def _sample(self, dt):
         """The estimator's sample: None (the own signals: the flow was taken here and now, or
         carries no stamp), the stamped flow sample, or () if it is not new or not this drifter's."""
-        if self.t_sample <= sampling.NO_STAMP:
+        t_s = self.t_sample
+        if t_s <= sampling.NO_STAMP:
             return None
+        if t_s == self._t_in and self.x_sample == self.x and self.z_sample == self.z:
+            if t_s <= self._last_sample:
+                return ()
+            self._last_sample = t_s
+            return None  # taken here and now (our master): the own signals, per step no more
         speed = abs(self.v) + abs(self.fz) + abs(self.u) + abs(self.logic.s.M)
         off = sampling.offset(self._t_in, self.x, self.z, self.t_sample, self.x_sample,
                               self.z_sample, 2.0 * dt, speed)

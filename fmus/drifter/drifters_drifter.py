@@ -34,6 +34,10 @@ class Drifter(Slave):
         """The flow inputs at this drifter's own (t, x, z): as given when their stamps say they
         were taken here and now (or say nothing), else brought here with the gradient."""
         fx, fz = self.fx, self.fz
+        t_s = self.t_sample
+        if t_s <= sampling.NO_STAMP or (t_s == self._time and self.x_sample == self.x
+                                        and self.z_sample == self.z):
+            return fx, fz  # no stamp, or taken here and now (our master): per step, no more
         speed = abs(fx) + abs(fz) + abs(self.u) + abs(self._vs)
         off = sampling.offset(self._time, self.x, self.z, self.t_sample, self.x_sample,
                               self.z_sample, window, speed)
