@@ -226,9 +226,39 @@ def check(path: Path, role: str, mapping: dict[str, str] | None = None,
     return examine(path, role, mapping, names, parameters)[1]
 
 
+_EXAMINED: dict = {}  #: examine()'s answers in this process, by arguments and file identity
+
+
 def examine(path: Path, role: str, mapping: dict[str, str] | None = None,
             names: bool = True, parameters: dict | None = None) -> tuple[object, list[str]]:
-    """``check``, also returning the model description it read (None if it could not)."""
+    """``check``, also returning the model description it read (None if it could not).  The
+    command line checks the blocks before the run and the master again as it opens them: the
+    second look at an unchanged file is free."""
+    from . import validated as records
+
+    try:
+        st = Path(path).stat()
+        record = records.record_path(path)
+        noted = record.stat() if record.exists() else None
+        key = (str(Path(path).resolve()), st.st_mtime_ns, st.st_size, st.st_ino,
+               noted and (noted.st_mtime_ns, noted.st_size, noted.st_ino), role,
+               repr(sorted((mapping or {}).items())), names,
+               repr(sorted((parameters or {}).items())))
+    except (OSError, RuntimeError, ValueError):
+        key = None
+    if key is not None and key in _EXAMINED:
+        md, problems = _EXAMINED[key]
+        return md, list(problems)
+    md, problems = _examine(path, role, mapping, names, parameters)
+    if key is not None:
+        if len(_EXAMINED) > 256:  # a long-lived process (a sweep worker, a notebook)
+            _EXAMINED.clear()
+        _EXAMINED[key] = (md, tuple(problems))
+    return md, problems
+
+
+def _examine(path: Path, role: str, mapping: dict[str, str] | None = None,
+             names: bool = True, parameters: dict | None = None) -> tuple[object, list[str]]:
     from . import validated as records
 
     label = f"{role} block {Path(path).name}"
@@ -288,8 +318,15 @@ def examine(path: Path, role: str, mapping: dict[str, str] | None = None,
 #: the first bytes of a shared library, per platform family (fmpy's platform names)
 _LIBRARY_MAGIC = {"linux": (b"\x7fELF",), "win": (b"MZ",),
                   "darwin": (b"\xcf\xfa\xed\xfe", b"\xce\xfa\xed\xfe", b"\xca\xfe\xba\xbe")}
-_GUID = re.compile(rb"\{?([0-9a-fA-F]{8}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-"
-                   rb"[0-9a-fA-F]{12})\}?")
+# a GUID's tail after its first 8 hex digits: starting with a literal "-" lets the regex engine
+# skip ahead to each "-" (twice as fast over a binary of megabytes as a leading character class)
+_GUID_TAIL = re.compile(rb"(?<=[0-9a-fA-F]{8})-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-"
+                        rb"[0-9a-fA-F]{12}")
+
+
+def _guids(data: bytes) -> set[str]:
+    """Every GUID written in ``data`` (lower case, no braces)."""
+    return {data[m.start() - 8:m.end()].decode().lower() for m in _GUID_TAIL.finditer(data)}
 
 
 def _archive_problems(path: Path, md, binary: str, members) -> list[str]:
@@ -308,8 +345,10 @@ def _archive_problems(path: Path, md, binary: str, members) -> list[str]:
                                 f"(starts with {data[:4]!r})")
             elif data.startswith(b"\x7fELF"):
                 problems += [f"{binary}: {p}" for p in _elf_problems(data)]
-            guids = {g.decode().lower() for g in _GUID.findall(data)}
             want = md.guid.strip("{}").lower() if md.guid else ""
+            # the GUID itself first (a memmem); scanning megabytes for every GUID costs ~30 ms
+            found = bool(want) and (want.encode() in data or want.upper().encode() in data)
+            guids = set() if found else _guids(data)
             if guids and want not in guids:
                 problems.append(f"guid {md.guid!r} in modelDescription.xml is not the one its "
                                 f"binary was built with ({sorted(guids)[0]})")

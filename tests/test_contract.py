@@ -99,3 +99,50 @@ def test_the_documented_contract_is_the_checked_one():
     text = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "interfaces.md").read_text()
     for role in contract.CONTRACT:
         assert f"### {role}\n\n{contract.markdown(role)}\n" in text, role
+
+
+def _with_binary(src, dest, edit_binary, edit_xml=lambda xml: xml):
+    import zipfile
+
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename.endswith(".so"):
+                data = edit_binary(data)
+            elif item.filename == "modelDescription.xml":
+                data = edit_xml(data.decode()).encode()
+            zout.writestr(item, data)
+    return dest
+
+
+@pytest.mark.parametrize("written", ["{%s}", "%s"])
+def test_a_binary_built_for_another_guid_is_named_and_its_own_guid_passes(tmp_path, fmus, written):
+    """A binary that carries a GUID (as C FMUs do) must carry the description's one."""
+    import uuid
+
+    ours = fmus["wave_field"]
+    md_guid = re.search(r'guid="\{?([^"}]+)\}?"', _description(ours)).group(1)
+    other = str(uuid.uuid4())
+    tag = (written % other).encode()
+    wrong = _with_binary(ours, tmp_path / "wrong.fmu", lambda b: b + b"\0guid " + tag + b"\0")
+    problems = contract.check(wrong, "wave_field")
+    assert any("is not the one its binary was built with" in p and other in p for p in problems)
+    right = _with_binary(ours, tmp_path / "right.fmu",
+                         lambda b: b + b"\0" + (written % md_guid.upper()).encode() + b"\0")
+    assert not any("binary was built with" in p for p in contract.check(right, "wave_field"))
+
+
+def _description(fmu):
+    import zipfile
+
+    with zipfile.ZipFile(fmu) as z:
+        return z.read("modelDescription.xml").decode()
+
+
+def test_a_second_look_at_a_changed_file_sees_the_change(tmp_path, fmus):
+    """examine() answers an unchanged file from memory: a changed one is examined again."""
+    path = tmp_path / "block.fmu"
+    path.write_bytes(fmus["wave_field"].read_bytes())
+    assert contract.check(path, "wave_field") == []
+    altered(fmus["wave_field"], path, lambda xml: remove_variable(xml, "fz"))
+    assert any("variable fz: missing" in p for p in contract.check(path, "wave_field"))
