@@ -91,8 +91,14 @@ class Controller(Slave):
     def _sample(self, dt):
         """The estimator's sample: None (the own signals: the flow was taken here and now, or
         carries no stamp), the stamped flow sample, or () if it is not new or not this drifter's."""
-        if self.t_sample <= sampling.NO_STAMP or self.logic.phase != autonomy.ESTIMATE:
+        t_s = self.t_sample
+        if t_s <= sampling.NO_STAMP or self.logic.phase != autonomy.ESTIMATE:
             return None  # (only the estimation takes samples)
+        if t_s == self._t_in and self.x_sample == self.x and self.z_sample == self.z:
+            if t_s <= self._last_sample:
+                return ()
+            self._last_sample = t_s
+            return None  # taken here and now (our master): the own signals, per step no more
         off = sampling.offset(self._t_in, self.x, self.z, self.t_sample, self.x_sample,
                               self.z_sample, 2.0 * dt, self._speed())
         if off is None or self.t_sample <= self._last_sample:
@@ -107,9 +113,11 @@ class Controller(Slave):
         with its gradient when its stamps say it was taken elsewhere or at another time (a Jacobi
         master); as given in our master, or without stamps or gradient.  ``x`` None: at the
         sample's own x (a controller without absolute position: no x offset, none read)."""
-        x_s = 0.0 if x is None else self.x_sample
-        off = sampling.offset(t, 0.0 if x is None else x, z, self.t_sample, x_s, self.z_sample,
-                              2.0 * self._dt, self._speed())
+        t_s = self.t_sample
+        x, x_s = (0.0, 0.0) if x is None else (x, self.x_sample)
+        if t_s <= sampling.NO_STAMP or (t_s == t and x_s == x and self.z_sample == z):
+            return self.fz  # no stamp, or taken here and now (our master): per step, no more
+        off = sampling.offset(t, x, z, t_s, x_s, self.z_sample, 2.0 * self._dt, self._speed())
         if off is None or off == (0.0, 0.0, 0.0):
             return self.fz
         dx, dz, dt = off
