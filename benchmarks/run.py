@@ -313,7 +313,15 @@ def _cli_run(args: list[str]) -> dict:
 def bench_whole(repeats: int) -> dict:
     """``drifters run examples/fig2_rendezvous.toml``: wall of the whole process / stepping wall,
     with the plots (drawn by the plot process, overlapping the run) and with --no-plots, plus
-    the bare start-up (``drifters --version``: interpreter and the CLI's imports)."""
+    the bare start-up (``drifters --version``: interpreter and the CLI's imports).
+
+    The package's bytecode is compiled first: an installed package has it, and a first run
+    writes it, but a shell with PYTHONDONTWRITEBYTECODE set (this machine's) would otherwise
+    compile ~50 modules in every repeat, a cost no user's second run pays."""
+    import compileall
+
+    for package in ("orchestrator", "fmus"):
+        compileall.compile_dir(str(ROOT / package), quiet=1)
     rows = []
     for rep in range(repeats):  # interleaved, as everywhere here
         t0 = time.perf_counter()
