@@ -15,9 +15,10 @@ With ``[link]`` the neighbours' signals go through the same link model as the li
 lost, delayed and measured (the range errors are the same draws).
 
 A drifter on a relative law (``[controller] law``, fmus/model/relative.py) gets the signed ranges
-to its neighbours at t (exact: ``x_neighbour - x_self``, sent at t) and, once its estimation is
-over, NaN for every absolute signal (its own x, v, a and the neighbours'): a single read of a
-position would poison its command, so a finite run shows the law never reads one.
+to its neighbours at t (exact: ``x_neighbour - x_self``, sent at t; with ``[link]`` the held
+messages' ranges) and, once its estimation is over, NaN for every absolute signal (its own x, v,
+a and the neighbours', direct or held): a single read of a position would poison its command, so
+a finite run shows the law never reads one.
 """
 from __future__ import annotations
 
@@ -204,9 +205,17 @@ class ReferenceStepper:
         for i, (logic, (ml, mr)) in enumerate(zip(self.logic, self.held)):
             xl, vl, al, tl = self._neighbour(ml)
             xr, vr, ar, tr = self._neighbour(mr)
-            out[:, i] = logic.command(t, x[i], z[i], v[i], a[i], fz[i], xl, vl, al, xr, vr, ar,
+            xi, vi, ai = x[i], v[i], a[i]
+            if self.blind(logic):
+                xi = vi = ai = xl = vl = al = xr = vr = ar = math.nan
+            out[:, i] = logic.command(t, xi, z[i], vi, ai, fz[i], xl, vl, al, xr, vr, ar,
                                       tl, tr, ranges=self._ranges(ml, tl, mr, tr))
         return out
+
+    @staticmethod
+    def blind(logic) -> bool:
+        """A relative-law drifter past its estimation: handed NaN for every absolute signal."""
+        return logic.observer is not None and logic.phase != autonomy.ESTIMATE
 
     @staticmethod
     def relative_view(logic, i, t, x, z, v, a, fz):
@@ -288,7 +297,10 @@ class ReferenceStepper:
             ml, mr = self.held[i]
             xl, vl, al, tl = self._neighbour(ml)
             xr, vr, ar, tr = self._neighbour(mr)
-            logic.advance(t, h, x[i], z[i], v[i], a[i], fz[i], xl, xr, heard[i][0], heard[i][1],
+            xi, vi, ai = x[i], v[i], a[i]
+            if self.blind(logic):
+                xi = vi = ai = xl = vl = al = xr = vr = ar = math.nan
+            logic.advance(t, h, xi, z[i], vi, ai, fz[i], xl, xr, heard[i][0], heard[i][1],
                           ranges=self._ranges(ml, tl, mr, tr), stamps=(tl, vl, al, tr, vr, ar))
         if self.sampled:
             self.held_u = self.commands(t, x, z, v, a, fz)[0]

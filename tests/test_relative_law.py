@@ -345,15 +345,26 @@ def fig3_relative(fmus):
     return m, garbage_cosim(m, fmus), reference.simulate(m)
 
 
-@pytest.mark.parametrize("case", ["fig2_relative", "fig3_relative"])
+@pytest.fixture(scope="module")
+def links_relative(fmus):
+    """Fig. 2 on the relative law over lossy links with range errors (2 s delay, one message per
+    4 s, 20 % lost, 0.1 m error; seeded: the reference loses and errs the same), 60 s."""
+    table = with_link(relative_table(stop_time=60.0), loss=0.2, seed=1, range_sigma=0.1)
+    table["mission"] = {**table["mission"], "estimate": False, "surface": False}
+    m = mission_mod.from_table(table)
+    return m, garbage_cosim(m, fmus), reference.simulate(m)
+
+
+@pytest.mark.parametrize("case", ["fig2_relative", "fig3_relative", "links_relative"])
 def test_nan_or_garbage_in_every_absolute_input_changes_nothing_bit_for_bit(fmus, case, request):
     """The test that gives the controllers no position at all: in every absolute input of every
-    controller, set after each of its sets, NaN (Fig. 2: any arithmetic read would poison the
-    command) or large finite garbage (Fig. 3, drag: any comparison read would take another
-    branch): the records are the same bits as with the inputs left at their start values."""
+    controller, set after each of its sets, NaN (Fig. 2, direct and over links: any arithmetic
+    read would poison the command) or large finite garbage (Fig. 3, drag: any comparison read
+    would take another branch): the records are the same bits as with the inputs left at their
+    start values."""
     m, clean, _ = request.getfixturevalue(case)
     assert clean.error is None
-    if case == "fig2_relative":
+    if case != "fig3_relative":
         fill = {n: math.nan for n in ABSOLUTE}
     else:
         rng = random.Random(12)
@@ -371,7 +382,7 @@ def test_the_paper_controller_given_garbage_positions_does_not_run_the_same(fmus
     assert run.error is not None and "ctrl" in run.error and "= nan" in run.error
 
 
-@pytest.mark.parametrize("case", ["fig2_relative", "fig3_relative"])
+@pytest.mark.parametrize("case", ["fig2_relative", "fig3_relative", "links_relative"])
 def test_relative_cosimulation_agrees_with_the_reference(case, request):
     """The co-simulation (controllers without any absolute input) against the reference (NaN
     for every absolute signal), both sampled at the same communication points.
@@ -382,7 +393,8 @@ def test_relative_cosimulation_agrees_with_the_reference(case, request):
     on the surface, each step moves d = cos(pi z/H) by C h towards w and |d - w| <= C h, so two
     runs may sit up to 2 C h apart in d (one zig-zag: up to 2 H C h / (pi S) in z, ~1 m on
     Fig. 3) on top of what their targets w differ by; most records show no such skip and agree
-    to the coupling level."""
+    to the coupling level.  Over links both lose the same messages and measure the same ranges.
+    """
     m, run, ref = request.getfixturevalue(case)
     assert run.error is None and ref.error is None
     assert np.array_equal(run.times, ref.times)
