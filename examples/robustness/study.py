@@ -1,69 +1,104 @@
 """The robustness study of docs/robustness.md (issue 12.6), regenerated with `drifters sweep`.
 
-    PYTHONPATH=. python examples/robustness/study.py [--seeds 10] [--workers 2] [--only FACTOR]
-        [--laws paper relative] [--models lagrangian drag] [--out results/robustness]
+    PYTHONPATH=. python examples/robustness/study.py [--seeds 10] [--combined-seeds 20]
+        [--workers 2] [--laws paper relative] [--models lagrangian drag]
+        [--parts steps combined factors] [--only FACTOR ...] [--cases CASE ...]
+        [--out results/robustness] [--no-doc]
 
-One factor at a time around an "at sea" baseline (position fixes of 1 m every 10 s, range error
-0.1 m, acoustic links with 2 s delay, a message every 4 s, 20 % loss, Fig. 2's vehicle and
-wave: u_max = M = 10 m/s, as the paper's gains assume), for each rendezvous law and each drifter model: every level
-of the factor is a grid point of one sweep file, each run with ``--seeds`` random draws of the
-wave's phase and of the sensors' and links' seeds.  The sweep files are written next to this
-script (``sweeps/``: each can be re-run alone with `drifters sweep`), the results go to
-``--out`` (a re-run skips the missions already done), the figures to docs/img/robustness_*.png
-and the tables into docs/robustness.md between its generated markers.
+Three parts, each a set of sweep files written next to this script (``sweeps/``: each can be
+re-run alone with `drifters sweep`) and run with `drifters sweep`; the results go to ``--out``,
+the figures to docs/img/robustness_*.png and the tables into docs/robustness.md between its
+generated markers (``--no-run`` rewrites them from the results on disk without running anything).
 
-Success, per mission: the drifters met (spread below ``simulation.tolerance`` = 2 m, their
-position knowledge being ~1 m) and then all surfaced within SURFACE_SPREAD_M of each other.
+- ``steps``: the step check: the same seeded baseline missions at the study's step and at the
+  figures' 0.1 s (and the sea scenario at its file's step), to show the larger step changes
+  nothing that the study measures.
+- ``combined``: the at-sea cases of the issue's "done when" (position fixes of 1 m every 10 s,
+  range error 0.1 m, links with 2 s delay and 20 % loss), ``--combined-seeds`` missions each,
+  with their Wilson intervals: Fig. 2 with the paper's vehicle, Fig. 2 at the smallest engine
+  that works, Fig. 2 slowed ten times to a sea wave with a real buoyancy engine, and the shelf
+  (Lagrangian) or fjord (drag) sea scenario with its own engine.
+- ``factors``: one factor at a time around the Fig. 2 at-sea baseline (``--seeds`` per level).
+
+Every mission is keyed by a hash of its whole table (`drifters sweep`), and the same draws are
+used at every level (common random numbers), so the baseline mission of every factor's sweep is
+the combined case's: before a sweep runs, the rows it shares with sweeps already run are copied
+into its sweep.csv and `drifters sweep` skips them. A re-run skips everything done.
+
+Success, per mission: the drifters met by their own judgement (every drifter's navigated gaps to
+its neighbours below ``simulation.tolerance`` = 2 m, twice the fix error, for the 60 s dwell:
+only then do they rise), then all surfaced within SURFACE_SPREAD_M of each other before
+``stop_time``.
 """
 from __future__ import annotations
 
 import argparse
+import copy
 import csv
 import math
+import resource
 import subprocess
 import sys
+import time
 import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
+SWEEPS = HERE / "sweeps"
 DOC = ROOT / "docs" / "robustness.md"
 IMG = ROOT / "docs" / "img"
 BEGIN, END = "<!-- begin: examples/robustness/study.py -->", "<!-- end: examples/robustness/study.py -->"
 
 SURFACE_SPREAD_M = 5.0  #: "surfaced together": a recovery boat's reach
 SUCCESS_RATE = 0.95  #: the envelope: levels where a law succeeds in at least this share
+STEP = 0.5  #: the study's step for the Fig. 2 set-up (the step check: same outcomes as at 0.1 s)
+STOP = 3000.0  #: Fig. 2 at sea surfaces at ~1100 s (drag: ~1800 s); a mission has 3000 s
+TWO_PI = 6.283185307179586
 
-#: the baseline's values of every factor (what "at sea" means here)
+#: the at-sea values of the done-when (Fig. 2's own vehicle and wave in the factor study)
 BASELINE = {
     "sensors.position_sigma": 1.0, "link.range_sigma": 0.1, "link.delay": 2.0,
     "link.loss": 0.2, "drifter.u_max": 10.0, "wave.alpha": 10.0,
 }
 #: factor -> (levels, label with unit); the baseline's value is among the levels
 FACTORS = {
-    "sensors.position_sigma": ([0.0, 0.5, 1.0, 2.0, 5.0, 10.0], "position fix error [m]"),
-    "link.range_sigma": ([0.0, 0.1, 0.5, 1.0, 3.0], "range error [m]"),
-    "link.delay": ([0.0, 2.0, 5.0, 10.0, 20.0], "link delay [s]"),
-    "link.loss": ([0.0, 0.2, 0.4, 0.6, 0.8], "message loss [1]"),
-    "drifter.u_max": ([0.3, 1.0, 2.0, 5.0, 10.0], "largest vertical speed u_max [m/s]"),
-    "wave.alpha": ([2.5, 5.0, 10.0, 20.0], "wave alpha (amplitude) [m2/s]"),
+    "sensors.position_sigma": ([0.0, 1.0, 2.0, 3.0], "position fix error [m]"),
+    "link.range_sigma": ([0.1, 0.5, 2.0], "range error [m]"),
+    "link.delay": ([2.0, 5.0, 20.0], "link delay [s]"),
+    "link.loss": ([0.2, 0.5, 0.8], "message loss [1]"),
+    "drifter.u_max": ([1.5, 2.0, 5.0, 10.0], "largest vertical speed u_max [m/s]"),
+    "wave.alpha": ([5.0, 10.0, 20.0], "wave alpha (amplitude) [m2/s]"),
 }
+#: factors a law does not read (the paper's law steers on positions; the range is not used)
+NOT_READ = {("paper", "link.range_sigma")}
 LAWS = ("paper", "relative")
 MODELS = ("lagrangian", "drag")
+U_MIN = 2.0  #: the smallest engine (of the u_max sweep's levels) with which Fig. 2 works
+SEA_STEP_SEEDS = 2  #: the shelf's step check: its missions are hours long
+#: the step check's missions per model (a drag mission at 0.1 s costs ~70 s of CPU)
+STEP_SEEDS = {"lagrangian": 5, "drag": 3}
+SLOW = 10.0  #: "Fig. 2 at sea": the wave and the law ten times slower, the same geometry
 
 
-def base_table(model: str) -> dict:
-    """Fig. 2's rendezvous set-up at sea: sensors, links, surfacing; the drag model with
+def at_sea(table: dict, position_sigma=1.0, depth_sigma=0.05) -> dict:
+    """The done-when's sensing and links on a mission table."""
+    table["sensors"] = {"position_sigma": position_sigma, "position_period": 10.0,
+                        "depth_sigma": depth_sigma, "seed": 1}
+    table["link"] = {"delay": BASELINE["link.delay"], "period": 4.0,
+                     "loss": BASELINE["link.loss"], "range_sigma": BASELINE["link.range_sigma"],
+                     "seed": 1}
+    return table
+
+
+def fig2_table(model: str) -> dict:
+    """Fig. 2's rendezvous set-up at sea, wave given, then surfacing; the drag model with
     Fig. 3's drag and gains that satisfy Theorem 6.4 there (as tests/test_full_mission.py)."""
     table = tomllib.loads((ROOT / "examples" / "fig2_rendezvous.toml").read_text())
     table["name"] = f"at_sea_{model}"
     table["mission"].update(estimate=False, surface=True, dwell_time=60.0)
-    table["simulation"].update(stop_time=3000.0, tolerance=2.0)
-    table["sensors"] = {"position_sigma": BASELINE["sensors.position_sigma"],
-                        "position_period": 10.0, "depth_sigma": 0.05, "seed": 1}
-    table["link"] = {"delay": BASELINE["link.delay"], "period": 4.0,
-                     "loss": BASELINE["link.loss"], "range_sigma": BASELINE["link.range_sigma"],
-                     "seed": 1}
+    table["simulation"].update(step=STEP, stop_time=STOP, tolerance=2.0)
+    at_sea(table)
     table["drifter"]["u_max"] = BASELINE["drifter.u_max"]
     if model == "drag":
         table["drifter"].update(model="drag", cd_over_m=4.0)
@@ -71,6 +106,49 @@ def base_table(model: str) -> dict:
     return table
 
 
+def slow_table(model: str) -> dict:
+    """Fig. 2 at sea, ten times slower: the same geometry, alpha and omega (and C, the drag
+    rate) divided by 10, so the flow moves the water ten times slower and the mission is Fig. 2's
+    in a time stretched ten times (exactly, without the sensors and links, whose times are not
+    stretched). The wave: 500 s period, 50 m wavelength in 100 m, N = 0.013 rad/s (1.8 kg/m^3
+    top to bottom), vertical water speed alpha k = 0.126 m/s; a 0.3 m/s buoyancy engine."""
+    table = fig2_table(model)
+    table["name"] = f"fig2_slow_{model}"
+    w = table["wave"]
+    w["alpha"] /= SLOW
+    w["omega"] /= SLOW
+    table["controller"]["C"] /= SLOW
+    table["controller"]["M"] = 0.17  # what the engine has left once it cancels alpha k
+    table["drifter"]["u_max"] = 0.3
+    if model == "drag":
+        table["drifter"]["cd_over_m"] /= SLOW
+    table["mission"]["dwell_time"] *= SLOW
+    table["simulation"].update(step=2.0, stop_time=STOP * SLOW, record_interval=10.0)
+    return table
+
+
+def sea_table(model: str) -> dict:
+    """The sea scenario with its own engine, with the done-when's sensing and links: the shelf
+    (Lagrangian) or the fjord (drag), estimation included; met at 2 m (twice the fix error)."""
+    name = {"lagrangian": "shelf", "drag": "fjord"}[model]
+    table = tomllib.loads((ROOT / "examples" / "sea" / f"{name}.toml").read_text())
+    table["name"] = f"{name}_at_sea"
+    at_sea(table)
+    table["simulation"].update(step=2.0, stop_time=30000.0, tolerance=2.0, record_interval=10.0)
+    return table
+
+
+#: combined case -> (label, table builder, overrides); each runs --combined-seeds missions
+COMBINED = {
+    "fig2": ("Fig. 2, the paper's vehicle (u_max = M = 10 m/s)", fig2_table, {}),
+    "fig2_umax": (f"Fig. 2, u_max = {U_MIN:g} m/s (the smallest that works)", fig2_table,
+                  {"drifter.u_max": U_MIN}),
+    "fig2_slow": ("Fig. 2 slowed 10x to a sea wave, u_max = 0.3 m/s", slow_table, {}),
+    "sea": ("sea scenario with its engine: shelf (lagrangian) / fjord (drag)", sea_table, {}),
+}
+
+
+# -- writing the sweep files ---------------------------------------------------------------------
 def toml_text(value, top: bool = False) -> str:
     if top:
         scalars = {k: v for k, v in value.items() if not isinstance(v, (dict, list))}
@@ -99,34 +177,75 @@ def json_key(key: str) -> str:
     return key if key.replace("_", "").isalnum() else f'"{key}"'
 
 
-def sweep_file(model: str, law: str, factor: str, seeds: int) -> Path:
-    """One factor's levels for one law and model, with ``seeds`` draws per level."""
-    folder = HERE / "sweeps"
-    folder.mkdir(exist_ok=True)
-    base = folder / f"base_{model}.toml"
-    base.write_text("# generated by examples/robustness/study.py\n" + toml_text(base_table(model),
-                                                                                top=True))
-    levels = FACTORS[factor][0]
-    text = (f"# generated by examples/robustness/study.py: {factor} for law {law!r}, {model}\n"
-            f'base = "{base.name}"\n\n[grid]\n"controller.law" = ["{law}"]\n'
-            f'"{factor}" = {toml_text(levels)}\n\n[random]\ncount = {seeds}\nseed = 1\n'
-            '"wave.phi" = {uniform = [0.0, 6.283185307179586]}\n'
-            '"sensors.seed" = {integers = [0, 1000000]}\n'
-            '"link.seed" = {integers = [0, 1000000]}\n')
-    path = folder / f"{model}_{law}_{factor.replace('.', '_')}.toml"
-    path.write_text(text)
+def write_base(name: str, table: dict) -> str:
+    SWEEPS.mkdir(exist_ok=True)
+    path = SWEEPS / f"base_{name}.toml"
+    path.write_text("# generated by examples/robustness/study.py\n" + toml_text(table, top=True))
+    return path.name
+
+
+def sweep_file(stem: str, base: str, grid: dict, seeds: int, what: str) -> Path:
+    """A sweep of ``grid`` (key -> levels) over ``base``, ``seeds`` draws of the wave's phase and
+    the sensors' and links' seeds per grid point (the same draws at every point)."""
+    lines = [f"# generated by examples/robustness/study.py: {what}", f'base = "{base}"', "",
+             "[grid]"] + [f'"{k}" = {toml_text(v)}' for k, v in grid.items()]
+    lines += ["", "[random]", f"count = {seeds}", "seed = 1",
+              f'"wave.phi" = {{uniform = [0.0, {TWO_PI!r}]}}',
+              '"sensors.seed" = {integers = [0, 1000000]}',
+              '"link.seed" = {integers = [0, 1000000]}', ""]
+    path = SWEEPS / f"{stem}.toml"
+    path.write_text("\n".join(lines))
     return path
 
 
-def run_sweep(path: Path, out: Path, workers: int) -> list[dict]:
-    cmd = [str(Path(sys.executable).parent / "drifters"), "sweep", str(path), "--out", str(out),
-           "--workers", str(workers), "--no-plots", "--allow-long", "-q"]
-    subprocess.run(cmd, check=False, cwd=ROOT)
+# -- running them --------------------------------------------------------------------------------
+CPU = {"s": 0.0, "missions": 0}
+
+
+def reuse(path: Path, out: Path, results: Path) -> None:
+    """Copy into OUT/sweep.csv the rows of missions (same key: same whole table) that another
+    sweep of the study has already run, so `drifters sweep` skips them."""
+    from orchestrator import sweep as sweep_mod
+
+    sweep = sweep_mod.load(path, allow_long=True)
+    table = sweep_mod.SweepTable(out / "sweep.csv", sweep.columns)
+    known = {}
+    for other in results.glob("*/sweep.csv"):
+        if other.parent == out:
+            continue
+        for row in sweep_mod.read(other):
+            if not row.get("error", "").startswith(("KilledWorker", "CancelledError")):
+                known.setdefault(row["key"], row)
+    new = [p for p in sweep.points if not table.done(p.key) and p.key in known]
+    if not new:
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    table.open()
+    for p in new:
+        row = known[p.key]
+        table.add(p, {c: row[c] for c in sweep_mod.METRICS} | {"error": row["error"]})
+    table.close()
+
+
+def run_sweep(path: Path, results: Path, workers: int, dry: bool) -> list[dict]:
+    out = results / path.stem
+    if not dry:
+        reuse(path, out, results)
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cmd = ["nice", "-n", "10", str(Path(sys.executable).parent / "drifters"), "sweep",
+               str(path), "--out", str(out), "--workers", str(workers), "--no-plots",
+               "--allow-long", "-q"]
+        subprocess.run(cmd, check=False, cwd=ROOT)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        CPU["s"] += (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    if not (out / "sweep.csv").exists():
+        return []
     with open(out / "sweep.csv", newline="") as f:
         return list(csv.DictReader(f))
 
 
-def _float(text: str):
+# -- reading the results -------------------------------------------------------------------------
+def _float(text):
     try:
         value = float(text)
     except (TypeError, ValueError):
@@ -134,102 +253,356 @@ def _float(text: str):
     return value if math.isfinite(value) else None
 
 
-def success(row: dict) -> bool:
-    spread = _float(row.get("surface_spread_m"))
-    return (row.get("converged") == "True" and row.get("surfaced") == "True"
-            and spread is not None and spread < SURFACE_SPREAD_M)
+def outcome(row: dict) -> str:
+    """Why a mission succeeded or failed: one of OUTCOMES. Success is the protocol's own
+    rendezvous (every drifter's navigated gaps below the tolerance for the dwell: it rises only
+    then) followed by all drifters at the surface within SURFACE_SPREAD_M of each other.
+    ``converged`` is the true spread below the tolerance from some time to the end."""
+    if row.get("error"):
+        return "error"
+    if row.get("surfaced") == "True":
+        spread = _float(row.get("surface_spread_m"))
+        return "success" if spread is not None and spread < SURFACE_SPREAD_M else "surfaced apart"
+    return "met, not surfaced" if row.get("converged") == "True" else "not met"
 
 
-def summarise(rows: list[dict], factor: str) -> list[dict]:
-    """Per level: missions, success rate, median time to rendezvous and final spread."""
+OUTCOMES = ("success", "not met", "met, not surfaced", "surfaced apart", "error")
+
+
+def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """The Wilson score interval (95 %) of a binomial rate k / n."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def summarise(rows: list[dict]) -> dict:
+    """Success count, Wilson interval, why the others failed, median time and final spread."""
     import numpy as np
 
-    out = []
-    for level in FACTORS[factor][0]:
-        mine = [r for r in rows if _float(r.get(factor)) == level]
-        ok = [r for r in mine if success(r)]
-        times = [_float(r["t_rendezvous_s"]) for r in ok if _float(r["t_rendezvous_s"]) is not None]
-        spreads = [_float(r["surface_spread_m"]) for r in ok]
-        errors = sorted({r["error"].split(":")[0] for r in mine if r.get("error")})
-        out.append({"level": level, "n": len(mine), "rate": len(ok) / len(mine) if mine else None,
-                    "t_median_s": float(np.median(times)) if times else None,
-                    "spread_median_m": float(np.median(spreads)) if spreads else None,
-                    "errors": errors})
+    ok = [r for r in rows if outcome(r) == "success"]
+    times = [t for t in (_float(r["t_rendezvous_s"]) for r in ok) if t is not None]
+    spreads = [_float(r["surface_spread_m"]) for r in ok]
+    why = {}
+    for r in rows:
+        why[outcome(r)] = why.get(outcome(r), 0) + 1
+    errors = sorted({r["error"].split(":")[0][:50] for r in rows if r.get("error")})
+    n, k = len(rows), len(ok)
+    return {"n": n, "k": k, "rate": k / n if n else None, "ci": wilson(k, n), "why": why,
+            "tight": sum(r.get("converged") == "True" for r in ok),
+            "errors": errors,
+            "t_median_s": float(np.median(times)) if times else None,
+            "t_range_s": (min(times), max(times)) if times else None,
+            "spread_median_m": float(np.median(spreads)) if spreads else None,
+            "spread_max_m": max(spreads) if spreads else None,
+            "times": times, "spreads": spreads,
+            "final_spreads": [_float(r["spread_m"]) for r in rows]}
+
+
+def by_level(rows: list[dict], key: str, levels) -> dict:
+    return {lv: summarise([r for r in rows if _float(r.get(key)) == lv]) for lv in levels}
+
+
+# -- the parts -----------------------------------------------------------------------------------
+def part_steps(args, dry) -> dict:
+    """The same seeded missions at the study's step and at the file's (paper law): Fig. 2 at
+    sea (both models) at STEP and 0.1 s; the shelf at sea at 2 s and its file's 1 s."""
+    out = {}
+    for model in MODELS:
+        base = write_base(f"fig2_{model}", fig2_table(model))
+        path = sweep_file(f"steps_{model}", base, {"simulation.step": [STEP, 0.1]},
+                          STEP_SEEDS[model], f"the step check, {model}")
+        out[("fig2", model)] = run_sweep(path, args.out, args.workers, dry)
+    base = write_base("sea_lagrangian", sea_table("lagrangian"))
+    path = sweep_file("steps_shelf", base, {"simulation.step": [2.0, 1.0]}, SEA_STEP_SEEDS,
+                      "the step check, the shelf at sea")
+    out[("shelf", "lagrangian")] = run_sweep(path, args.out, args.workers, dry)
     return out
 
 
-def envelope(table: list[dict]) -> str:
-    good = [row["level"] for row in table if row["rate"] is not None and row["rate"] >= SUCCESS_RATE]
-    if not good:
-        return "none"
-    return f"{min(good):g} to {max(good):g}" if len(good) > 1 else f"{good[0]:g}"
+def part_combined(args, dry) -> dict:
+    out = {}
+    for law in args.laws:
+        for model in args.models:
+            for case in args.cases:
+                label, build, overrides = COMBINED[case]
+                table = build(model)
+                for key, value in overrides.items():
+                    section, name = key.split(".")
+                    table[section][name] = value
+                base = write_base(f"{case}_{model}", table)
+                path = sweep_file(f"combined_{case}_{model}_{law}", base,
+                                  {"controller.law": [law]}, args.combined_seeds,
+                                  f"{label}, {model}, law {law!r}")
+                out[(law, model, case)] = summarise(run_sweep(path, args.out, args.workers, dry))
+                if not dry:
+                    show(f"combined {case} {model} {law}", out[(law, model, case)])
+    return out
 
 
-def plot(results: dict, path: Path) -> None:
+def part_factors(args, dry) -> dict:
+    out = {}
+    for law in args.laws:
+        for model in args.models:
+            base = write_base(f"fig2_{model}", fig2_table(model))
+            for factor in args.only or FACTORS:
+                if (law, factor) in NOT_READ:
+                    continue
+                levels = FACTORS[factor][0]
+                path = sweep_file(f"{model}_{law}_{factor.replace('.', '_')}", base,
+                                  {"controller.law": [law], factor: levels}, args.seeds,
+                                  f"{factor} for law {law!r}, {model}")
+                rows = run_sweep(path, args.out, args.workers, dry)
+                out[(law, model, factor)] = by_level(rows, factor, levels)
+                for lv, s in out[(law, model, factor)].items() if not dry else ():
+                    show(f"{model} {law} {factor} = {lv:g}", s)
+    return out
+
+
+def show(what: str, s: dict) -> None:
+    if s["n"]:
+        print(f"{what}: {s['k']}/{s['n']} {s['why']}", flush=True)
+
+
+# -- the figures ---------------------------------------------------------------------------------
+def _series(factors: dict):
+    for (law, model, factor), table in factors.items():
+        yield factor, f"{law}, {model}", table
+
+
+def _factor_axes(plt, factors, ylabel, value, title, path, log_y=False):
+    names = list(FACTORS)
+    fig, axes = plt.subplots(2, math.ceil(len(names) / 2), figsize=(13, 7), constrained_layout=True)
+    styles = {}
+    for ax, factor in zip(axes.flat, names):
+        drawn = False
+        for f, label, table in _series(factors):
+            if f != factor:
+                continue
+            style = styles.setdefault(label, dict(marker="osD^"[len(styles) % 4],
+                                                  color=f"C{len(styles)}"))
+            if not any(t["n"] for t in table.values()):
+                continue
+            value(ax, [lv for lv in table], [table[lv] for lv in table], label, style)
+            drawn = True
+        if ylabel == "success rate":
+            ax.axhline(SUCCESS_RATE, color="0.6", lw=0.8, ls="--")
+            ax.set_ylim(-0.05, 1.05)
+        ax.axvline(BASELINE[factor], color="0.85", lw=4, zorder=0)
+        ax.set_xlabel(FACTORS[factor][1])
+        ax.set_ylabel(ylabel)
+        if log_y and drawn:
+            ax.set_yscale("log")
+        if factor == "drifter.u_max":
+            ax.set_xscale("log")
+        elif factor == "sensors.position_sigma":
+            ax.set_xlim(left=-0.2)
+        if not drawn:
+            ax.text(0.5, 0.5, "not run", transform=ax.transAxes, ha="center", color="0.5")
+    handles = [plt.Line2D([], [], label=lb, **st) for lb, st in styles.items()]
+    fig.legend(handles=handles, loc="outside lower center", ncols=4)
+    fig.suptitle(title)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def plots(factors: dict, combined: dict) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import numpy as np
 
-    factors = list(FACTORS)
-    fig, axes = plt.subplots(2, math.ceil(len(factors) / 2), figsize=(13, 7), constrained_layout=True)
-    for ax, factor in zip(axes.flat, factors):
-        for (model, law), by_factor in results.items():
-            table = by_factor.get(factor)
-            if not table:
+    IMG.mkdir(exist_ok=True)
+
+    def rate(ax, xs, ss, label, style):
+        ys = [s["rate"] if s["n"] else np.nan for s in ss]
+        lo = [max(0.0, s["rate"] - s["ci"][0]) if s["n"] else 0 for s in ss]
+        hi = [max(0.0, s["ci"][1] - s["rate"]) if s["n"] else 0 for s in ss]
+        ax.errorbar(xs, ys, yerr=[lo, hi], capsize=3, label=label, **style)
+
+    def spread(attr, scatter_of):
+        def draw(ax, xs, ss, label, style):
+            med = [s[attr] if s[attr] is not None else np.nan for s in ss]
+            ax.plot(xs, med, label=label, **style)
+            for x, s in zip(xs, ss):
+                pts = [p for p in s[scatter_of] if p is not None]
+                ax.scatter([x] * len(pts), pts, s=8, color=style["color"], alpha=0.35)
+        return draw
+
+    _factor_axes(plt, factors, "success rate", rate,
+                 "Success (met by the protocol at 2 m, then surfaced within 5 m) against one factor at a "
+                 "time; bars: Wilson 95 % intervals; grey: the at-sea baseline",
+                 IMG / "robustness_success.png")
+    _factor_axes(plt, factors, "time to rendezvous [s]", spread("t_median_s", "times"),
+                 "Time to rendezvous (spread below 2 m) of the successful missions: median "
+                 "(line) and each mission (dots)", IMG / "robustness_time.png")
+    _factor_axes(plt, factors, "spread [m]", spread("spread_median_m", "final_spreads"),
+                 "Spread at the surface of the successful missions (median, line) and final "
+                 "spread of every mission (dots; failures lie high)",
+                 IMG / "robustness_spread.png", log_y=True)
+    if combined:
+        cases = [c for c in COMBINED if any(k[2] == c for k in combined)]
+        fig, axes = plt.subplots(1, 2, figsize=(13, 4.2), constrained_layout=True)
+        series = sorted({(law, model) for law, model, _ in combined})
+        for j, (law, model) in enumerate(series):
+            for i, case in enumerate(cases):
+                s = combined.get((law, model, case))
+                if not s or not s["n"]:
+                    continue
+                x = i + (j - (len(series) - 1) / 2) * 0.18
+                t = [v / (SLOW if case == "fig2_slow" else 1) for v in s["times"]]
+                axes[0].scatter([x] * len(t), t, s=10, color=f"C{j}",
+                                label=f"{law}, {model}" if i == 0 else None)
+                axes[1].scatter([x] * len(s["spreads"]), s["spreads"], s=10, color=f"C{j}")
+        for ax, lab in zip(axes, ("time to rendezvous [s] (Fig. 2 slowed: / 10)",
+                                  "spread at the surface [m]")):
+            ax.set_xticks(range(len(cases)), [c.replace("_", "\n") for c in cases])
+            ax.set_ylabel(lab)
+        if any(s["times"] for s in combined.values()):
+            axes[0].set_yscale("log")
+            axes[0].legend(fontsize=8)
+        fig.suptitle("The combined at-sea cases: each successful mission")
+        fig.savefig(IMG / "robustness_combined.png", dpi=100)
+        plt.close(fig)
+
+
+# -- the tables ----------------------------------------------------------------------------------
+def pct(s: dict) -> str:
+    lo, hi = s["ci"]
+    return f"{s['k']}/{s['n']} ({lo:.0%}-{hi:.0%})"
+
+
+def why_text(s: dict) -> str:
+    fails = {k: v for k, v in s["why"].items() if k != "success"}
+    text = ", ".join(f"{v} {k}" for k, v in fails.items())
+    if s["errors"]:
+        text += f" [{'; '.join(s['errors'])}]"
+    return text
+
+
+def envelope(table: dict) -> str:
+    if not any(s["n"] for s in table.values()):
+        return "-"
+    good = [lv for lv, s in table.items() if s["n"] and s["rate"] >= SUCCESS_RATE]
+    if not good:
+        return "none"
+    levels = list(table)
+    # contiguous around the baseline-most good levels
+    text = f"{min(good):g} to {max(good):g}" if len(good) > 1 else f"{good[0]:g}"
+    bad_inside = [lv for lv in levels if min(good) < lv < max(good) and lv not in good]
+    return text + (f" (not {', '.join(f'{b:g}' for b in bad_inside)})" if bad_inside else "")
+
+
+def first_break(table: dict) -> str:
+    if not any(s["n"] for s in table.values()):
+        return "-"
+    bad = [(lv, s) for lv, s in table.items() if s["n"] and s["rate"] < SUCCESS_RATE]
+    if not bad:
+        return "nothing in the levels run"
+    return "; ".join(f"{lv:g}: {why_text(s)}" for lv, s in bad)
+
+
+def markdown(args, steps: dict, combined: dict, factors: dict) -> str:
+    cmd = ("PYTHONPATH=. .venv/bin/python examples/robustness/study.py "
+           f"--seeds {args.seeds} --combined-seeds {args.combined_seeds} "
+           f"--workers {args.workers}")
+    lines = [f"Generated by `{cmd}` (every sweep under `nice -n 10`); the sweep files are "
+             "`examples/robustness/sweeps/*.toml`. A cell `k/n (lo-hi)` is k successes in n "
+             "missions with the 95 % Wilson interval of the rate. Times are to rendezvous (true "
+             "spread below 2 m); spreads at the surface.", ""]
+    if any(steps.values()):
+        lines += ["### The step check", "",
+                  f"The same seeded at-sea missions (paper's law; Fig. 2 with u_max = 10 m/s) at "
+                  f"the study's step and at the example file's:", "",
+                  "| mission | model | step | success | time to rendezvous (each) | spread at the "
+                  "surface (each) |", "|---|---|---|---|---|---|"]
+        for (mission, model), rows in steps.items():
+            for step in sorted({_float(r["simulation.step"]) for r in rows}):
+                mine = sorted((r for r in rows if _float(r["simulation.step"]) == step),
+                              key=lambda r: r["id"])
+                s = summarise(mine)
+                t = ", ".join(f"{_float(r['t_rendezvous_s']):.0f}" if _float(
+                    r["t_rendezvous_s"]) is not None else "-" for r in mine)
+                sp = ", ".join(f"{_float(r['surface_spread_m']):.2f}" if _float(
+                    r["surface_spread_m"]) is not None else "-" for r in mine)
+                lines.append(f"| {mission} | {model} | {step:g} s | {s['k']}/{s['n']} | {t} | "
+                             f"{sp} |")
+        lines.append("")
+    if combined:
+        lines += ["### The combined at-sea cases", "",
+                  f"{args.combined_seeds} missions each: position fixes of 1 m every 10 s, depth "
+                  "error 0.05 m, links with 2 s delay, a message every 4 s, 20 % loss, range "
+                  "error 0.1 m.", "",
+                  "| case | law | model | success (95 % interval) | why the others failed | "
+                  "surfaced within 2 m | time to rendezvous, median (range) | spread at the "
+                  "surface, median (max) |", "|---|---|---|---|---|---|---|---|"]
+        for (law, model, case), s in combined.items():
+            if not s["n"]:
+                lines.append(f"| {case} | {law} | {model} | not run | | | | |")
                 continue
-            xs = [r["level"] for r in table]
-            ys = [r["rate"] for r in table]
-            ax.plot(xs, ys, marker="o", label=f"{law}, {model}")
-        ax.axhline(SUCCESS_RATE, color="0.6", lw=0.8, ls="--")
-        ax.axvline(BASELINE[factor], color="0.8", lw=3, zorder=0)
-        ax.set_xlabel(FACTORS[factor][1])
-        ax.set_ylabel("success rate")
-        ax.set_ylim(-0.05, 1.05)
-        if factor == "drifter.u_max":
-            ax.set_xscale("log")
-        elif factor == "sensors.position_sigma":
-            ax.set_xscale("symlog", linthresh=0.5)
-            ax.set_xlim(left=0.0)
-        if not any(by.get(factor) for by in results.values()):
-            ax.text(0.5, 0.5, "not run yet", transform=ax.transAxes, ha="center", color="0.5")
-    handles, labels = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncols=4)
-    fig.suptitle("Success (met, then surfaced within 5 m) against one factor at a time; grey bar: "
-                 "the at-sea baseline")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def markdown(results: dict, seeds: int) -> str:
-    lines = [f"Generated by `examples/robustness/study.py --seeds {seeds}`; each cell is the "
-             f"success rate over {seeds} missions (random wave phase, sensor and link seeds), "
-             f"then the median time to rendezvous and surface spread of the successful ones.", ""]
-    lines += ["### Envelope (levels with success >= 95 %)", "",
-              "| factor | " + " | ".join(f"{law}, {model}" for model, law in results) + " |",
-              "|---|" + "---|" * len(results)]
-    for factor in FACTORS:
-        cells = [envelope(by[factor]) if factor in by else "-" for by in results.values()]
-        lines.append(f"| {FACTORS[factor][1]} | " + " | ".join(cells) + " |")
-    for factor, (levels, label) in FACTORS.items():
-        lines += ["", f"### {label} (baseline {BASELINE[factor]:g})", "",
-                  "| level | " + " | ".join(f"{law}, {model}" for model, law in results) + " |",
-                  "|---|" + "---|" * len(results)]
-        for i, level in enumerate(levels):
+            t = (f"{s['t_median_s']:.0f} s ({s['t_range_s'][0]:.0f}-{s['t_range_s'][1]:.0f})"
+                 if s["t_median_s"] is not None else "-")
+            sp = (f"{s['spread_median_m']:.2f} m ({s['spread_max_m']:.2f})"
+                  if s["spread_median_m"] is not None else "-")
+            lines.append(f"| {case} | {law} | {model} | {pct(s)} | {why_text(s) or '-'} | "
+                         f"{s['tight']} | {t} | {sp} |")
+        lines += ["", "Cases: " + "; ".join(f"`{c}`: {v[0]}" for c, v in COMBINED.items()) + ".",
+                  ""]
+    if factors:
+        series = sorted({(law, model) for law, model, _ in factors},
+                        key=lambda lm: (LAWS.index(lm[0]), MODELS.index(lm[1])))
+        lines += ["### Envelope: the levels run where a law succeeds in >= 95 %", "",
+                  f"{args.seeds} missions per level ({args.combined_seeds} at the baseline, "
+                  "shared with the combined case `fig2`), one factor at a time around the Fig. 2 "
+                  "at-sea baseline. With 10 of 10 the Wilson interval's lower end is 72 %, with "
+                  "20 of 20 84 %: \"envelope\" means no failure seen in those missions.", "",
+                  "| factor | " + " | ".join(f"{law}, {model}" for law, model in series) + " |",
+                  "|---|" + "---|" * len(series)]
+        for factor, (levels, label) in FACTORS.items():
             cells = []
-            for by in results.values():
-                if factor not in by:
-                    cells.append("-")
-                    continue
-                r = by[factor][i]
-                if r["rate"] is None:
-                    cells.append("-")
-                    continue
-                extra = (f", {r['t_median_s']:.0f} s, {r['spread_median_m']:.2g} m"
-                         if r["t_median_s"] is not None else "")
-                fail = f" ({'; '.join(r['errors'])[:60]})" if r["errors"] else ""
-                cells.append(f"{r['rate']:.0%}{extra}{fail}")
-            lines.append(f"| {level:g} | " + " | ".join(cells) + " |")
+            for law, model in series:
+                if (law, factor) in NOT_READ:
+                    cells.append("not read by the law")
+                else:
+                    t = factors.get((law, model, factor))
+                    cells.append(envelope(t) if t else "-")
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        lines += ["", "### Outside it: what breaks first", "",
+                  "| factor | " + " | ".join(f"{law}, {model}" for law, model in series) + " |",
+                  "|---|" + "---|" * len(series)]
+        for factor, (levels, label) in FACTORS.items():
+            cells = []
+            for law, model in series:
+                t = factors.get((law, model, factor))
+                cells.append("-" if (law, factor) in NOT_READ or not t else first_break(t))
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        for factor, (levels, label) in FACTORS.items():
+            lines += ["", f"### {label} (baseline {BASELINE[factor]:g})", "",
+                      "| level | " + " | ".join(f"{law}, {model}" for law, model in series) + " |",
+                      "|---|" + "---|" * len(series)]
+            for lv in levels:
+                cells = []
+                for law, model in series:
+                    t = factors.get((law, model, factor))
+                    s = t.get(lv) if t else None
+                    if (law, factor) in NOT_READ:
+                        cells.append("not read")
+                    elif not s or not s["n"]:
+                        cells.append("-")
+                    else:
+                        extra = (f", {s['t_median_s']:.0f} s, {s['spread_median_m']:.2g} m"
+                                 if s["t_median_s"] is not None else "")
+                        fail = f"; {why_text(s)}" if why_text(s) else ""
+                        cells.append(f"{pct(s)}{extra}{fail}")
+                lines.append(f"| {lv:g} | " + " | ".join(cells) + " |")
+    lines += ["", "![success against each factor](img/robustness_success.png)", "",
+              "![time to rendezvous against each factor](img/robustness_time.png)", "",
+              "![spread against each factor](img/robustness_spread.png)", "",
+              "![the combined cases](img/robustness_combined.png)"]
     return "\n".join(lines)
 
 
@@ -244,29 +617,31 @@ def write_doc(text: str) -> None:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--seeds", type=int, default=10)
+    p.add_argument("--seeds", type=int, default=10, help="missions per factor level")
+    p.add_argument("--combined-seeds", type=int, default=20, help="missions per combined case")
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--parts", nargs="*", default=["steps", "combined", "factors"],
+                   choices=["steps", "combined", "factors"])
     p.add_argument("--only", choices=list(FACTORS), nargs="*")
+    p.add_argument("--cases", choices=list(COMBINED), nargs="*", default=list(COMBINED))
     p.add_argument("--laws", nargs="*", default=list(LAWS))
     p.add_argument("--models", nargs="*", default=list(MODELS))
     p.add_argument("--out", type=Path, default=ROOT / "results" / "robustness")
+    p.add_argument("--no-run", action="store_true", help="only read the results on disk")
     p.add_argument("--no-doc", action="store_true", help="do not rewrite docs/robustness.md")
     args = p.parse_args(argv)
-    results: dict = {}
-    for model in args.models:
-        for law in args.laws:
-            by_factor = results.setdefault((model, law), {})
-            for factor in args.only or FACTORS:
-                path = sweep_file(model, law, factor, args.seeds)
-                rows = run_sweep(path, args.out / path.stem, args.workers)
-                by_factor[factor] = summarise(rows, factor)
-                print(f"{model} {law} {factor}: " + ", ".join(
-                    f"{r['level']:g}: {r['rate']:.0%}" for r in by_factor[factor]
-                    if r["rate"] is not None), flush=True)
-    IMG.mkdir(exist_ok=True)
-    plot(results, IMG / "robustness_success.png")
+    started = time.time()
+    parts = {"steps": part_steps, "combined": part_combined, "factors": part_factors}
+    for name in args.parts if not args.no_run else ():
+        parts[name](args, dry=False)
+    print(f"CPU of the sweeps run now: {CPU['s']:.0f} s ({CPU['s'] / 60:.1f} min), wall "
+          f"{time.time() - started:.0f} s", flush=True)
+    # the doc and the figures: everything on disk, every law and model, whatever ran now
+    args.laws, args.models, args.only, args.cases = list(LAWS), list(MODELS), None, list(COMBINED)
+    steps, combined, factors = (parts[name](args, dry=True) for name in parts)
+    plots(factors, combined)
     if not args.no_doc:
-        write_doc(markdown(results, args.seeds))
+        write_doc(markdown(args, steps, combined, factors))
     return 0
 
 
