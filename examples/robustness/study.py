@@ -67,14 +67,14 @@ FACTORS = {
     "link.range_sigma": ([0.1, 0.5, 2.0], "range error [m]"),
     "link.delay": ([2.0, 5.0, 20.0], "link delay [s]"),
     "link.loss": ([0.2, 0.5, 0.8], "message loss [1]"),
-    "drifter.u_max": ([1.5, 2.0, 5.0, 10.0], "largest vertical speed u_max [m/s]"),
+    "drifter.u_max": ([1.0, 1.5, 2.0, 5.0, 10.0], "largest vertical speed u_max [m/s]"),
     "wave.alpha": ([5.0, 10.0, 20.0], "wave alpha (amplitude) [m2/s]"),
 }
 #: factors a law does not read (the paper's law steers on positions; the range is not used)
 NOT_READ = {("paper", "link.range_sigma")}
 LAWS = ("paper", "relative")
 MODELS = ("lagrangian", "drag")
-U_MIN = 2.0  #: the smallest engine (of the u_max sweep's levels) with which Fig. 2 works
+U_MIN = 2.0  #: the done-when's engine for Fig. 2: a fifth of the paper's M, 0.74 m/s above alpha k
 SEA_STEP_SEEDS = 2  #: the shelf's step check: its missions are hours long
 #: the step check's missions per model (a drag mission at 0.1 s costs ~70 s of CPU)
 STEP_SEEDS = {"lagrangian": 5, "drag": 3}
@@ -141,7 +141,7 @@ def sea_table(model: str) -> dict:
 #: combined case -> (label, table builder, overrides); each runs --combined-seeds missions
 COMBINED = {
     "fig2": ("Fig. 2, the paper's vehicle (u_max = M = 10 m/s)", fig2_table, {}),
-    "fig2_umax": (f"Fig. 2, u_max = {U_MIN:g} m/s (the smallest that works)", fig2_table,
+    "fig2_umax": (f"Fig. 2 with a {U_MIN:g} m/s engine (a fifth of the paper's M)", fig2_table,
                   {"drifter.u_max": U_MIN}),
     "fig2_slow": ("Fig. 2 slowed 10x to a sea wave, u_max = 0.3 m/s", slow_table, {}),
     "sea": ("sea scenario with its engine: shelf (lagrangian) / fjord (drag)", sea_table, {}),
@@ -382,10 +382,10 @@ def _factor_axes(plt, factors, ylabel, value, title, path, log_y=False):
         for f, label, table in _series(factors):
             if f != factor:
                 continue
-            style = styles.setdefault(label, dict(marker="osD^"[len(styles) % 4],
-                                                  color=f"C{len(styles)}"))
             if not any(t["n"] for t in table.values()):
                 continue
+            style = styles.setdefault(label, dict(marker="osD^"[len(styles) % 4],
+                                                  color=f"C{len(styles)}"))
             value(ax, [lv for lv in table], [table[lv] for lv in table], label, style)
             drawn = True
         if ylabel == "success rate":
@@ -398,6 +398,8 @@ def _factor_axes(plt, factors, ylabel, value, title, path, log_y=False):
             ax.set_yscale("log")
         if factor == "drifter.u_max":
             ax.set_xscale("log")
+            ax.set_xticks(FACTORS[factor][0], [f"{v:g}" for v in FACTORS[factor][0]])
+            ax.minorticks_off()
         elif factor == "sensors.position_sigma":
             ax.set_xlim(left=-0.2)
         if not drawn:
@@ -447,7 +449,7 @@ def plots(factors: dict, combined: dict) -> None:
     if combined:
         cases = [c for c in COMBINED if any(k[2] == c for k in combined)]
         fig, axes = plt.subplots(1, 2, figsize=(13, 4.2), constrained_layout=True)
-        series = sorted({(law, model) for law, model, _ in combined})
+        series = sorted({(law, model) for (law, model, _), s in combined.items() if s["n"]})
         for j, (law, model) in enumerate(series):
             for i, case in enumerate(cases):
                 s = combined.get((law, model, case))
@@ -556,10 +558,10 @@ def markdown(args, steps: dict, combined: dict, factors: dict) -> str:
         series = sorted({(law, model) for law, model, _ in factors},
                         key=lambda lm: (LAWS.index(lm[0]), MODELS.index(lm[1])))
         lines += ["### Envelope: the levels run where a law succeeds in >= 95 %", "",
-                  f"{args.seeds} missions per level ({args.combined_seeds} at the baseline, "
-                  "shared with the combined case `fig2`), one factor at a time around the Fig. 2 "
-                  "at-sea baseline. With 10 of 10 the Wilson interval's lower end is 72 %, with "
-                  "20 of 20 84 %: \"envelope\" means no failure seen in those missions.", "",
+                  f"{args.seeds} missions per level (at the baseline the first {args.seeds} of "
+                  "the combined case `fig2`), one factor at a time around the Fig. 2 at-sea "
+                  "baseline. With 10 of 10 the Wilson interval's lower end is 72 %, with 20 of 20 "
+                  "84 %: \"envelope\" means no failure seen in those missions.", "",
                   "| factor | " + " | ".join(f"{law}, {model}" for law, model in series) + " |",
                   "|---|" + "---|" * len(series)]
         for factor, (levels, label) in FACTORS.items():
