@@ -36,6 +36,7 @@ import argparse
 import copy
 import csv
 import math
+import re
 import resource
 import subprocess
 import sys
@@ -289,7 +290,7 @@ def summarise(rows: list[dict]) -> dict:
     why = {}
     for r in rows:
         why[outcome(r)] = why.get(outcome(r), 0) + 1
-    errors = sorted({r["error"].split(":")[0][:50] for r in rows if r.get("error")})
+    errors = sorted({re.sub(r"\d+(\.\d+)?", "#", r["error"])[:140] for r in rows if r.get("error")})
     n, k = len(rows), len(ok)
     return {"n": n, "k": k, "rate": k / n if n else None, "ci": wilson(k, n), "why": why,
             "tight": sum(r.get("converged") == "True" for r in ok),
