@@ -53,6 +53,7 @@ BEGIN, END = "<!-- begin: examples/robustness/study.py -->", "<!-- end: examples
 
 SURFACE_SPREAD_M = 5.0  #: "surfaced together": a recovery boat's reach
 SUCCESS_RATE = 0.95  #: the envelope: levels where a law succeeds in at least this share
+MIN_N = 10  #: a level counts for the envelope with at least this many missions
 STEP = 0.5  #: the study's step for the Fig. 2 set-up (the step check: same outcomes as at 0.1 s)
 STOP = 3000.0  #: Fig. 2 at sea surfaces at ~1100 s (drag: ~1800 s); a mission has 3000 s
 TWO_PI = 6.283185307179586
@@ -488,24 +489,27 @@ def why_text(s: dict) -> str:
 
 
 def envelope(table: dict) -> str:
-    if not any(s["n"] for s in table.values()):
+    if not any(s["n"] >= MIN_N for s in table.values()):
         return "-"
-    good = [lv for lv, s in table.items() if s["n"] and s["rate"] >= SUCCESS_RATE]
+    good = [lv for lv, s in table.items() if s["n"] >= MIN_N and s["rate"] >= SUCCESS_RATE]
     if not good:
         return "none"
     levels = list(table)
     # contiguous around the baseline-most good levels
     text = f"{min(good):g} to {max(good):g}" if len(good) > 1 else f"{good[0]:g}"
+    if sum(s["n"] >= MIN_N for s in table.values()) == 1:
+        return f"{text} (only the baseline run)"
     bad_inside = [lv for lv in levels if min(good) < lv < max(good) and lv not in good]
     return text + (f" (not {', '.join(f'{b:g}' for b in bad_inside)})" if bad_inside else "")
 
 
 def first_break(table: dict) -> str:
-    if not any(s["n"] for s in table.values()):
+    if not any(s["n"] >= MIN_N for s in table.values()):
         return "-"
-    bad = [(lv, s) for lv, s in table.items() if s["n"] and s["rate"] < SUCCESS_RATE]
+    bad = [(lv, s) for lv, s in table.items() if s["n"] >= MIN_N and s["rate"] < SUCCESS_RATE]
     if not bad:
-        return "nothing in the levels run"
+        ran = sum(s["n"] >= MIN_N for s in table.values())
+        return "only the baseline run" if ran == 1 else "nothing in the levels run"
     return "; ".join(f"{lv:g}: {why_text(s)}" for lv, s in bad)
 
 
