@@ -66,16 +66,23 @@ class BoundedInteger(Integer):
 _SHARED_TABLES: dict = {}  # (class, value references -> keys, derived) -> the tables, shared
 
 
-class _NotReal:
-    """The home of a value reference that is not a Real's: set/get through it fail (fmi2Error)."""
+class _Elsewhere:
+    """The home of a value reference of another type: set/get through it fail (fmi2Error)."""
+
+    def __init__(self, kind: str):
+        self.kind = kind
 
     def __getitem__(self, key):
-        raise KeyError("not a Real variable")
+        raise KeyError(f"not a {self.kind} variable")
 
-    __setitem__ = __getitem__
+    def __setitem__(self, key, value):
+        raise KeyError(f"not a {self.kind} variable")
 
 
-_NOT_REAL = _NotReal()
+_KINDS = ("Real", "Integer", "Boolean")  # the types whose get/set go through the tables
+_ELSEWHERE = {kind: _Elsewhere(kind) for kind in _KINDS}
+#: FMI type -> (how a value of it is stored, an output's value before anything writes it)
+_TYPES = {signals.REAL: (float, 0.0), signals.INTEGER: (int, 0), signals.BOOLEAN: (bool, False)}
 
 
 class Slave(Fmi2Slave):
@@ -86,7 +93,7 @@ class Slave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._reals: dict[int, str] = {}
+        self._typed: dict[int, tuple[str, str]] = {}  # value reference -> (FMI type, name)
         self._derived: set[int] = set()  # value references of outputs refresh() computes
         self._routes: dict[str, tuple] = {}  # variable name -> (the dict it lives in, its key)
         self._keys = self._homes = None  # per value reference: key, and the dict holding it
@@ -109,20 +116,57 @@ class Slave(Fmi2Slave):
                               variability=Fmi2Variability.fixed, initial=Fmi2Initial.exact,
                               description=description, **extra))
 
-    def input(self, name, start, description, unit):
-        setattr(self, name, start)
-        self._declare(UnitReal(name, causality=Fmi2Causality.input,
-                               variability=Fmi2Variability.continuous,
-                               description=description, unit=unit))
+    def input(self, name, start, description, unit, kind=signals.REAL, minimum=None,
+              maximum=None):
+        """An input of FMI type ``kind`` (a signal's ``type``: Real, Integer or Boolean)."""
+        setattr(self, name, _TYPES[kind][0](start))
+        self._declare(self._variable(name, kind, Fmi2Causality.input, description, unit,
+                                     minimum, maximum))
 
-    def output(self, name, description, unit, derived=True):
-        setattr(self, name, 0.0)
-        var = UnitReal(name, causality=Fmi2Causality.output,
-                       variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact,
-                       description=description, unit=unit)
+    def output(self, name, description, unit, derived=True, kind=signals.REAL, minimum=None,
+               maximum=None):
+        setattr(self, name, _TYPES[kind][1])
+        var = self._variable(name, kind, Fmi2Causality.output, description, unit, minimum,
+                             maximum, initial=Fmi2Initial.exact)
         self._declare(var)
         if derived:
             self._derived.add(var.value_reference)
+
+    def signal_input(self, sig, name=None, start=0.0, description=None):
+        """An input carrying signal ``sig`` (fmus/model/signals.py: its unit, type and bounds)."""
+        self.input(name or sig.name, start, description or sig.description, sig.unit, sig.type,
+                   sig.minimum, sig.maximum)
+
+    def signal_output(self, sig, name=None, description=None, derived=True):
+        """An output carrying signal ``sig`` (its unit, type and bounds from the table)."""
+        self.output(name or sig.name, description or sig.description, sig.unit, derived,
+                    sig.type, sig.minimum, sig.maximum)
+
+    def revision_output(self, derived):
+        """signals.DISCRETE_REVISION: a Real that changes whenever an Integer or Boolean output
+        does (the slave adds 1), so a master may skip reading those while it does not."""
+        sig = signals.DISCRETE_REVISION
+        self.discrete_revision = 0.0
+        var = UnitReal(sig.name, causality=Fmi2Causality.output,
+                       variability=Fmi2Variability.discrete, initial=Fmi2Initial.exact,
+                       description=sig.description, unit=sig.unit)
+        self._declare(var)
+        if derived:
+            self._derived.add(var.value_reference)
+
+    @staticmethod
+    def _variable(name, kind, causality, description, unit, minimum, maximum, **extra):
+        """The pythonfmu variable of a signal: a Real with its unit, an Integer with its bounds,
+        a Boolean (FMI 2.0: Integer and Boolean signals are discrete, Reals continuous)."""
+        if kind == signals.REAL:
+            return UnitReal(name, causality=causality, variability=Fmi2Variability.continuous,
+                            description=description, unit=unit, **extra)
+        if kind == signals.INTEGER:
+            return BoundedInteger(name, minimum, maximum, causality=causality,
+                                  variability=Fmi2Variability.discrete, description=description,
+                                  **extra)
+        return Boolean(name, causality=causality, variability=Fmi2Variability.discrete,
+                       description=description, **extra)
 
     def ocean_probe_signals(self):
         """The ocean role's contract signals (docs/interfaces.md): inputs x, z; outputs fx, fz and
@@ -178,30 +222,35 @@ class Slave(Fmi2Slave):
             self.output(sig.name, sig.description, sig.unit, derived=sig.name not in state)
 
     def route(self, name: str, store: dict, key: str | None = None) -> None:
-        """Keep Real variable ``name`` in ``store[key]`` (a dict the model owns, such as a
+        """Keep variable ``name`` (Real, Integer or Boolean) in ``store[key]`` (a dict the model owns, such as a
         dataclass instance's ``__dict__``) instead of an attribute: set and get then write and
         read the model's own object, with nothing copied per step."""
         self._routes[name] = (store, key or name)
         self._homes = None  # rebuilt at the next set or get
 
     def _tables(self) -> None:
-        """Per value reference: its key (shared by every instance of the class) and its home."""
-        size = max(self._reals, default=-1) + 1
-        size = max(size, max((v.value_reference for v in self.vars.values()), default=-1) + 1)
-        keys, homes = [None] * size, [_NOT_REAL] * size
-        for vr, name in self._reals.items():
+        """Per value reference: its key (shared by every instance of the class) and, per type,
+        its home (the dict holding it; for a value reference of another type, a home that
+        refuses: a get or set of the wrong type is fmi2Error)."""
+        size = max((v.value_reference for v in self.vars.values()), default=-1) + 1
+        keys = [None] * size
+        homes = {kind: [_ELSEWHERE[kind]] * size for kind in _KINDS}
+        for vr, (kind, name) in self._typed.items():
             store, key = self._routes.get(name, (self.__dict__, name))
-            keys[vr], homes[vr] = key, store
+            keys[vr], homes[kind][vr] = key, store
         shared = (type(self), tuple(keys), frozenset(self._derived))
         # every instance of a class declares the same variables: share one copy of the tables the
         # hot path reads (fewer distinct cache lines per instance in large fleets)
         self._keys, self._derived = _SHARED_TABLES.setdefault(shared, (keys, self._derived))
-        self._homes = homes
+        self._homes = homes["Real"]
+        self._int_homes, self._bool_homes = homes["Integer"], homes["Boolean"]
 
     def _declare(self, var):
         self.register_variable(var)
-        if isinstance(var, Real):
-            self._reals[var.value_reference] = var.name
+        kind = next((k for k, cls in ((signals.REAL, Real), (signals.INTEGER, Integer),
+                                      (signals.BOOLEAN, Boolean)) if isinstance(var, cls)), None)
+        if kind is not None:
+            self._typed[var.value_reference] = (kind, var.name)
 
     # -- behaviour -----------------------------------------------------------------------------
     def refresh(self) -> None:
@@ -250,15 +299,37 @@ class Slave(Fmi2Slave):
             self._unstarted = True
 
     def set_integer(self, vrs, values):
-        super().set_integer(vrs, values)
-        self._unstarted = self._unstarted or not self._initialised
+        if self._homes is None:
+            self._tables()
+        homes, keys = self._int_homes, self._keys
+        for vr, value in zip(vrs, values):
+            homes[vr][keys[vr]] = value
+        self._stale = True
+        if not self._initialised:
+            self._unstarted = True
 
     def set_boolean(self, vrs, values):
-        super().set_boolean(vrs, values)
-        self._unstarted = self._unstarted or not self._initialised
+        if self._homes is None:
+            self._tables()
+        homes, keys = self._bool_homes, self._keys
+        for vr, value in zip(vrs, values):
+            homes[vr][keys[vr]] = value
+        self._stale = True
+        if not self._initialised:
+            self._unstarted = True
+
+    def _fresh(self, vrs):
+        """Before a get: the parameters taken, the derived outputs among ``vrs`` recomputed."""
+        if self._unstarted:
+            self._restart()
+        if self._stale and not self._derived.isdisjoint(vrs):
+            self.refresh()
+            self._stale = False
+        if self._homes is None:
+            self._tables()
 
     def get_real(self, vrs):
-        if self._unstarted:
+        if self._unstarted:  # _fresh, inlined: the hot path
             self._restart()
         if self._stale and not self._derived.isdisjoint(vrs):
             self.refresh()
@@ -267,6 +338,17 @@ class Slave(Fmi2Slave):
             self._tables()
         homes, keys = self._homes, self._keys
         return [homes[vr][keys[vr]] for vr in vrs]
+
+    def get_integer(self, vrs):
+        # int(): the model may keep a count as a float (1.0 + 1.0)
+        self._fresh(vrs)
+        homes, keys = self._int_homes, self._keys
+        return [int(homes[vr][keys[vr]]) for vr in vrs]
+
+    def get_boolean(self, vrs):
+        self._fresh(vrs)
+        homes, keys = self._bool_homes, self._keys
+        return [bool(homes[vr][keys[vr]]) for vr in vrs]
 
     # -- description -----------------------------------------------------------------------------
     def to_xml(self, model_options=dict()):

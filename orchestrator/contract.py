@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fmus.model import signals
+from fmus.model.autonomy import FROM_LEFT, FROM_RIGHT
 from fmus.model.settings import PARAMETERS
 from .system import CONTROLLER, LINK, OCEAN, VEHICLE
 
@@ -29,9 +30,10 @@ class Var:
 
 
 def _signals(group, causality: str, required: bool = True, rename=None, prefix: str = ""):
-    """Contract variables for signals of the one table (fmus/model/signals.py)."""
-    return tuple(Var(rename(g.name) if rename else g.name, causality, unit=g.unit,
-                     required=required, meaning=prefix + g.description) for g in group)
+    """Contract variables for signals of the one table (fmus/model/signals.py), of its types."""
+    return tuple(Var(rename(g.name) if rename else g.name, causality, type=g.type,
+                     unit=g.unit if g.type == signals.REAL else "", required=required,
+                     meaning=prefix + g.description) for g in group)
 
 
 _GRADIENT_NOTE = ("optional on both sides, connected when both have them (the vehicle then "
@@ -39,6 +41,9 @@ _GRADIENT_NOTE = ("optional on both sides, connected when both have them (the ve
 _STAMP_NOTE = ("optional: where and when the flow was sampled (the readers then do not depend on "
                "the master's call order, docs/ssp.md): ")
 _OWN, _SIDE = signals.OWN, signals.NEIGHBOUR
+_BROADCAST = signals.by_name(signals.BROADCAST)
+_HEARD = {"left": [_BROADCAST[n] for n in FROM_LEFT], "right": [_BROADCAST[n] for n in FROM_RIGHT]}
+_REVISION_NOTE = "optional: "
 
 CONTRACT: dict[str, tuple[Var, ...]] = {
     OCEAN: (
@@ -95,6 +100,15 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
         *_signals(signals.CONTROL[:1], "output"),
         *_signals(signals.CONTROL[1:], "output", required=False),
         *_signals((signals.RECOVER,), "output", required=False, prefix="optional: "),
+        # the broadcast (optional: a controller without it does not cooperate), in its types:
+        # flags Boolean, counts and the phase code Integer (docs/interfaces.md)
+        *_signals(signals.BROADCAST, "output", required=False, prefix="optional, to the "
+                  "neighbours: "),
+        *(v for side in signals.SIDES for v in _signals(
+            _HEARD[side], "input", required=False,
+            rename=lambda n, side=side: signals.neighbour_input(n, side),
+            prefix=f"optional: {side} neighbour's ")),
+        *_signals((signals.DISCRETE_REVISION,), "output", required=False, prefix=_REVISION_NOTE),
         # the Settings' encoding: optional, a controller takes those it has
         *(Var(p.name, "parameter", type=p.kind.capitalize(), unit=p.unit or "", required=False,
               meaning=p.description) for p in PARAMETERS),
@@ -109,6 +123,7 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
         *_signals(signals.MESSAGE[:1], "output"),
         *_signals(signals.MESSAGE[1:], "output", required=False,
                   prefix="optional (the relative law needs it): "),
+        *_signals((signals.DISCRETE_REVISION,), "output", required=False, prefix=_REVISION_NOTE),
         Var("delay", "parameter", unit="s", required=False,
             meaning="time from sending a message to its arrival"),
         Var("period", "parameter", unit="s", required=False,
@@ -123,6 +138,12 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
             meaning="the link's number in the mission (its own draws under one seed)"),
     ),
 }
+
+
+#: why a flag or a count must come in its own type (a Real one is refused: docs/interfaces.md)
+_TYPE_NOTE = {signals.BOOLEAN: " (a flag; see docs/interfaces.md, Integer and Boolean signals)",
+              signals.INTEGER: " (a count or a code; see docs/interfaces.md, Integer and Boolean "
+                               "signals)"}
 
 
 def platform_binary(model_identifier: str) -> str:
@@ -280,7 +301,8 @@ def examine(path: Path, role: str, mapping: dict[str, str] | None = None,
             problems.append(f"{label}: variable {shown}: causality {found.causality}, "
                             f"expected {var.causality}")
         if found.type != var.type:
-            problems.append(f"{label}: variable {shown}: type {found.type}, expected {var.type}")
+            problems.append(f"{label}: variable {shown}: type {found.type}, expected {var.type}"
+                            + _TYPE_NOTE.get(var.type, ""))
     problems += [f"{label}: {p}" for p in parameter_problems(md, parameters or {}, mapping)]
     return md, problems
 

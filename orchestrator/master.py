@@ -1,10 +1,13 @@
 """The co-simulation master: fixed-step stepping of FMI 2.0 co-simulation instances with fmpy.
 
 Knows FMI, not oceans: it loads FMUs, instantiates a ``System``'s instances, resolves every
-variable to a slot of one value buffer once, and then runs the system's schedule.  The hot loop
-makes one ctypes call per (instance, phase) with every argument prebuilt as a ctypes object,
+variable to a slot of one value buffer once (Reals in ``buffer``, Integers and Booleans, both C
+``int`` in FMI 2.0, in ``ibuffer``), and then runs the system's schedule.  The hot loop makes one
+ctypes call per (instance, phase) and type with every argument prebuilt as a ctypes object,
 copies connected values with one numpy gather per ``set`` phase, and does no dict lookup or object
-creation.
+creation.  Integer and Boolean values (flags, counts, codes) change a few times a run: an instance
+is set them only when they changed, and read them only when its ``discrete_revision`` output (if
+it has one, docs/interfaces.md) changed, so the typed calls cost nothing in most steps.
 
 Each FMU file is extracted and its shared library loaded once, for all its instances, and
 closed once when the run ends; the hot loop calls the FMI functions through a ``ctypes.PyDLL``
@@ -22,6 +25,8 @@ from typing import NamedTuple
 from pathlib import Path
 
 import numpy as np
+
+from fmus.model import signals
 
 from . import fmi
 from .lockstep import lockstep
@@ -56,6 +61,28 @@ class CompiledPhase(NamedTuple):
     calls: tuple  #: (function, arguments), arguments all prebuilt ctypes objects
     stepping: bool  #: a doStep phase (counts FMU steps)
     who: tuple  #: (instance, FMI function name) of each call, for faults and manipulators
+    typed: "TypedCalls | None" = None  #: the phase's Integer and Boolean calls, after the Reals
+
+
+class TypedCalls(NamedTuple):
+    """A phase's fmi2Set/GetInteger and fmi2Set/GetBoolean calls, made only when needed.
+
+    A set phase (``src`` given) copies ``ibuffer[src]`` to the calls' input slots ``dst`` and
+    makes the calls whose values changed since it last made them (call k's values start at
+    ``starts[k]``); a get phase makes the ``guarded`` calls of an instance only when its
+    ``discrete_revision``, read by the phase's Real call just before (``buffer[revisions]``, one
+    per guarded call), changed, and the ``always`` calls (instances without one) every time.
+    ``memo`` holds what they last saw: [bytes, values] (None before the first time: all calls).
+    """
+    calls: tuple  #: (function, arguments), as CompiledPhase.calls
+    who: tuple
+    src: np.ndarray | None = None
+    dst: np.ndarray | None = None
+    starts: np.ndarray | None = None
+    guarded: np.ndarray | None = None  #: indices into calls
+    revisions: np.ndarray | None = None  #: buffer slot of each guarded call's revision
+    always: tuple = ()  #: indices into calls
+    memo: list = None
 
 
 @dataclass
@@ -224,104 +251,183 @@ class Master:
         self._guard(live, "exitInitializationMode", s.exitInitializationMode)
 
     def _resolve(self) -> None:
-        """Give every variable used a slot in one buffer; turn phases into ready-made ctypes calls.
+        """Give every variable used a slot in one buffer per C type; turn phases into ready-made
+        ctypes calls.
 
         Optional contract variables the FMU lacks are left out: their calls shrink, their
         connections vanish (the input keeps its start value) and their records read NaN; outputs
         that no connection and no record reads are not fetched.
-        A ``CompiledPhase`` is ``(gather, calls, stepping, who)``: ``gather`` is the ``(dst, src)``
-        index pair that feeds a ``set`` phase its connected values (``buf[dst] = buf[src]``, None
-        when no call of the phase needs it: a set whose inputs are one contiguous run of another
-        instance's outputs points straight at those, like the ocean's x, z at the vehicle's
-        x, z; and for get and step phases); ``calls`` is a tuple of ``(function, arguments)`` whose arguments are
-        all ctypes objects built here (component pointer, value references, their count and a
-        pointer into the buffer; a ``step`` passes ``self._t``, a c_double the loop sets once per
-        step, the step size and fmi2True); ``who`` names each call's instance for faults.
+        A ``CompiledPhase`` is ``(gather, calls, stepping, who, typed)``: ``gather`` is the
+        ``(dst, src)`` index pair that feeds a ``set`` phase its connected Real values
+        (``buf[dst] = buf[src]``, None when no call of the phase needs it: a set whose inputs are
+        one contiguous run of another instance's outputs points straight at those, like the
+        ocean's x, z at the vehicle's x, z; and for get and step phases); ``calls`` is a tuple of
+        ``(function, arguments)`` whose arguments are all ctypes objects built here (component
+        pointer, value references, their count and a pointer into the buffer; a ``step`` passes
+        ``self._t``, a c_double the loop sets once per step, the step size and fmi2True);
+        ``who`` names each call's instance for faults; ``typed`` (``TypedCalls``) the phase's
+        Integer and Boolean calls, into ``ibuffer``.
         """
-        slots: dict[tuple[str, str], int] = {}
+        slots: dict[tuple[str, str], int] = {}  # Reals: index into buffer
+        islots: dict[tuple[str, str], int] = {}  # Integers, Booleans: index into ibuffer
+
+        def kind(instance: str, var: str) -> str:
+            """FMI 2.0 C type family: "Real", or "Integer"/"Boolean" (C int; Enumeration is an
+            Integer)."""
+            found = self._image_of(instance).variables[var].type
+            return "Integer" if found == "Enumeration" else found
 
         def slot(instance: str, var: str) -> int:
-            return slots.setdefault((instance, var), len(slots))
+            table = slots if kind(instance, var) == "Real" else islots
+            return table.setdefault((instance, var), len(table))
 
         present = self.has
 
         connections = [c for c in self.system.connections if present(*c.src) and present(*c.dst)]
+        for c in connections:
+            if (kind(*c.src) == "Real") != (kind(*c.dst) == "Real"):
+                raise InterfaceError(f"{c.src[0]}.{c.src[1]} ({kind(*c.src)}) cannot feed "
+                                     f"{c.dst[0]}.{c.dst[1]} ({kind(*c.dst)}): types differ")
+        feeds = {c.dst: c.src for c in connections}
         # an output nobody reads (its input is missing, e.g. a vehicle without the flow gradient,
         # or a line end's broadcast) and nobody records is not fetched at all
         read = {c.src for c in connections} | {k for keys in self.system.records.values()
                                                for k in keys}
+        revision = signals.DISCRETE_REVISION.name
         phases = []  # variables of one call must be contiguous: allocate them call by call
         for phase in self.system.prologue + self.system.schedule:
             calls = []
             for inst, vs in phase.calls:
                 vs = tuple(v for v in vs if present(inst, v)
-                           and (phase.kind != "get" or (inst, v) in read))
-                if phase.kind == "step" or vs:
-                    calls.append((inst, vs, tuple(slot(inst, v) for v in vs)))
+                           and (phase.kind != "get" or (inst, v) in read)
+                           and (phase.kind != "set" or kind(inst, v) == "Real"
+                                or (inst, v) in feeds))  # unfed Integers keep their start
+                groups = {t: tuple(v for v in vs if kind(inst, v) == t)
+                          for t in ("Real", "Integer", "Boolean")}
+                if (phase.kind == "get" and (groups["Integer"] or groups["Boolean"])
+                        and present(inst, revision) and kind(inst, revision) == "Real"
+                        and revision not in groups["Real"]):
+                    groups["Real"] += (revision,)  # read with the Reals: guards the typed gets
+                if phase.kind == "step":
+                    calls.append((inst, "Real", (), ()))
+                for t, names in groups.items():
+                    if names:
+                        calls.append((inst, t, names, tuple(slot(inst, v) for v in names)))
             phases.append((phase.kind, calls))
         for conn in connections:
             slot(*conn.src), slot(*conn.dst)
         self._live_slots = len(slots)
         absent = self._live_slots  # one extra slot holding NaN for records of absent outputs
-        fetched = {(inst, v) for kind, calls in phases if kind == "get" for inst, vs, _ in calls
-                   for v in vs}
-        # outputs in the order the step reads them: the first bad one is where a fault started
-        order = [slots[(inst, v)] for kind, calls in phases[len(self.system.prologue):]
-                 if kind == "get" for inst, vs, _ in calls for v in vs]
+        fetched = {(inst, v) for kind_, calls in phases if kind_ == "get"
+                   for inst, _, vs, _ in calls for v in vs}
+        # Real outputs in the order the step reads them: the first bad one is where a fault started
+        order = [slots[(inst, v)] for kind_, calls in phases[len(self.system.prologue):]
+                 if kind_ == "get" for inst, t, vs, _ in calls if t == "Real" for v in vs]
         self._output_order = np.array(list(dict.fromkeys(order)), dtype=np.intp)
         for keys in self.system.records.values():
             for key in keys:
                 if present(*key) and key not in fetched:
                     raise MasterError(f"internal: recorded {key} is never read by a get phase")
         self.record_slots = {
-            sig: np.array([slots[k] if present(*k) else absent for k in keys], dtype=np.intp)
+            sig: np.array([slots[k] if present(*k) and k in slots else absent for k in keys],
+                          dtype=np.intp)
             for sig, keys in self.system.records.items()}
+        #: recorded Integers (the phase code): (signal, positions, ibuffer slots), as floats
+        self._typed_records = []
+        for sig, keys in self.system.records.items():
+            at = [(j, islots[k]) for j, k in enumerate(keys) if present(*k) and k in islots]
+            if at:
+                self._typed_records.append((sig, np.array([j for j, _ in at], dtype=np.intp),
+                                            np.array([i for _, i in at], dtype=np.intp)))
         self.buffer = np.zeros(self._live_slots + 1)
         self.buffer[absent] = math.nan
-        base = self.buffer.ctypes.data
-        feeds = {c.dst: c.src for c in connections}
-        self._slots = slots
+        if ctypes.sizeof(ctypes.c_int) != 4:
+            raise MasterError("internal: fmi2Integer is not 32 bits here")
+        self.ibuffer = np.zeros(max(len(islots), 1), dtype=np.int32)
+        self._slots, self._islots = slots, islots
         self._t = ctypes.c_double(0.0)  # the doStep communication point, set once per step
         self._h = ctypes.c_double(0.0)  # the step size, set by run()
-        no_set_prior = ctypes.c_int(1)  # fmi2True: we never roll back
-        compiled = []
-        for kind, calls in phases:
-            entries, who, dst, src = [], [], [], []
-            for inst_name, var_names, idx in calls:
-                live = self.instances[inst_name]
-                if kind == "step":
-                    entries.append((live.do_step, (live.component, self._t, self._h, no_set_prior)))
-                    who.append((live, "doStep"))
-                    continue
-                if list(idx) != list(range(idx[0], idx[0] + len(idx))):
-                    raise MasterError(f"internal: {inst_name} variables not contiguous")
-                variables = live.image.variables
-                vrs = (ctypes.c_uint * len(var_names))(
-                    *[self._value_reference(live, variables, v) for v in var_names])
-                first = idx[0]
-                if kind == "set":
-                    sources = [slots.get(feeds.get((inst_name, v))) for v in var_names]
-                    if None not in sources and sources == list(range(sources[0],
-                                                                     sources[0] + len(sources))):
-                        # fed by one contiguous run of outputs, in order: pass those slots
-                        # themselves (a set phase writes no slot, so they hold the values
-                        # a gather would copy)
-                        first = sources[0]
-                    else:
-                        for v, i in zip(var_names, idx):
-                            if (inst_name, v) in feeds:
-                                dst.append(i)
-                                src.append(slots[feeds[(inst_name, v)]])
-                ptr = ctypes.cast(base + 8 * first, ctypes.POINTER(ctypes.c_double))
-                fn = live.set_real if kind == "set" else live.get_real
-                entries.append((fn, (live.component, vrs, ctypes.c_size_t(len(var_names)), ptr)))
-                who.append((live, "fmi2SetReal" if kind == "set" else "fmi2GetReal"))
-            gather = (np.array(dst, dtype=np.intp), np.array(src, dtype=np.intp)) if dst else None
-            compiled.append(CompiledPhase(gather, tuple(entries), kind == "step", tuple(who)))
+        compiled = [self._compile(kind_, calls, feeds) for kind_, calls in phases]
         n_pro = len(self.system.prologue)
         self._prologue, self._schedule = compiled[:n_pro], compiled[n_pro:]
+        # the prologue reads every typed output, whatever the revisions say
+        self._prologue = [p if p.typed is None or p.typed.guarded is None else p._replace(
+            typed=p.typed._replace(guarded=None, always=tuple(range(len(p.typed.calls)))))
+            for p in self._prologue]
         self._split()
         self._clocks = [c for c in (self._clock(live) for live in self.instances.values()) if c]
+
+    _FUNCTIONS = {("set", "Real"): "fmi2SetReal", ("get", "Real"): "fmi2GetReal",
+                  ("set", "Integer"): "fmi2SetInteger", ("get", "Integer"): "fmi2GetInteger",
+                  ("set", "Boolean"): "fmi2SetBoolean", ("get", "Boolean"): "fmi2GetBoolean"}
+
+    def _compile(self, kind: str, calls, feeds) -> CompiledPhase:
+        """One phase's calls ((instance, type, variables, slots) each) as a CompiledPhase."""
+        slots, islots = self._slots, self._islots
+        base, ibase = self.buffer.ctypes.data, self.ibuffer.ctypes.data
+        no_set_prior = ctypes.c_int(1)  # fmi2True: we never roll back
+        entries, who, dst, src = [], [], [], []
+        typed, typed_who, tsrc, tdst, starts, guards = [], [], [], [], [], []
+        for inst_name, t, var_names, idx in calls:
+            live = self.instances[inst_name]
+            if kind == "step":
+                entries.append((live.do_step, (live.component, self._t, self._h, no_set_prior)))
+                who.append((live, "doStep"))
+                continue
+            if list(idx) != list(range(idx[0], idx[0] + len(idx))):
+                raise MasterError(f"internal: {inst_name} variables not contiguous")
+            variables = live.image.variables
+            vrs = (ctypes.c_uint * len(var_names))(
+                *[self._value_reference(live, variables, v) for v in var_names])
+            name = self._FUNCTIONS[(kind, t)]
+            fn = getattr(live.image.raw, name)
+            first = idx[0]
+            if t != "Real":
+                if kind == "set":
+                    starts.append(len(tdst))
+                    tdst += idx
+                    tsrc += [islots[feeds[(inst_name, v)]] for v in var_names]
+                else:
+                    revision = (inst_name, signals.DISCRETE_REVISION.name)
+                    guards.append(slots.get(revision, -1))
+                ptr = ctypes.cast(ibase + 4 * first, ctypes.POINTER(ctypes.c_int))
+                typed.append((fn, (live.component, vrs, ctypes.c_size_t(len(var_names)), ptr)))
+                typed_who.append((live, name))
+                continue
+            if kind == "set":
+                sources = [slots.get(feeds.get((inst_name, v))) for v in var_names]
+                if None not in sources and sources == list(range(sources[0],
+                                                                 sources[0] + len(sources))):
+                    # fed by one contiguous run of outputs, in order: pass those slots
+                    # themselves (a set phase writes no slot, so they hold the values
+                    # a gather would copy)
+                    first = sources[0]
+                else:
+                    for v, i in zip(var_names, idx):
+                        if (inst_name, v) in feeds:
+                            dst.append(i)
+                            src.append(slots[feeds[(inst_name, v)]])
+            ptr = ctypes.cast(base + 8 * first, ctypes.POINTER(ctypes.c_double))
+            entries.append((fn, (live.component, vrs, ctypes.c_size_t(len(var_names)), ptr)))
+            who.append((live, name))
+        gather = (np.array(dst, dtype=np.intp), np.array(src, dtype=np.intp)) if dst else None
+        part = None
+        if typed and kind == "set":
+            part = TypedCalls(tuple(typed), tuple(typed_who), np.array(tsrc, dtype=np.intp),
+                              np.array(tdst, dtype=np.intp), np.array(starts, dtype=np.intp),
+                              memo=[None, None])
+        elif typed:
+            guarded = [k for k, g in enumerate(guards) if g >= 0]
+            part = TypedCalls(tuple(typed), tuple(typed_who),
+                              guarded=np.array(guarded, dtype=np.intp),
+                              revisions=np.array([guards[k] for k in guarded], dtype=np.intp),
+                              always=tuple(k for k, g in enumerate(guards) if g < 0),
+                              memo=[None, None])
+        return CompiledPhase(gather, tuple(entries), kind == "step", tuple(who), part)
+
+    def _image_of(self, instance: str) -> FMUImage:
+        live = self.instances.get(instance)
+        return live.image if live is not None else self.images[self.system.external[instance]]
 
     @staticmethod
     def _clock(live: _Instance):
@@ -331,13 +437,15 @@ class Master:
 
     def has(self, instance: str, var: str) -> bool:
         """Whether the instance's FMU has the variable (another shard's instance: its role's)."""
-        live = self.instances.get(instance)
-        image = live.image if live is not None else self.images[self.system.external[instance]]
-        return var in image.variables
+        return var in self._image_of(instance).variables
 
     def slot_of(self, instance: str, var: str) -> int | None:
-        """The buffer index holding a variable's value (None if it has none); set up only."""
+        """The ``buffer`` index holding a Real's value (None if it has none); set up only."""
         return self._slots.get((instance, var))
+
+    def typed_slot_of(self, instance: str, var: str) -> int | None:
+        """The ``ibuffer`` index holding an Integer's or Boolean's value (None if none)."""
+        return self._islots.get((instance, var))
 
     @staticmethod
     def _value_reference(live, variables, name) -> int:
@@ -353,23 +461,30 @@ class Master:
         self._ahead, self._before = self._before[:ex], self._before[ex:]
 
     def manipulate(self, instance: str, call: str, manipulator) -> int:
-        """Route every ``call`` ("fmi2SetReal", "fmi2GetReal" or "doStep") of ``instance`` through
+        """Route every ``call`` ("fmi2SetReal", "fmi2GetReal", "doStep", "fmi2GetInteger", ...)
+        of ``instance`` through
         ``manipulator(call, t)``, where ``call()`` makes the real call and returns its status and
         t is the communication point: the manipulator may change what happens (fault injection,
         scenarios) by returning another status, raising, or calling through.  After ``setup``;
         returns how many compiled calls it wraps (KeyError if none).
         """
         clock, wrapped = self._t, 0
+
+        def wrap(part):
+            nonlocal wrapped
+            calls = list(part.calls)
+            for k, (live, what) in enumerate(part.who):
+                if live.name == instance and what == call:
+                    fn, args = calls[k]
+                    calls[k] = (lambda *a, fn=fn: manipulator(lambda: fn(*a), clock.value), args)
+                    wrapped += 1
+            return part._replace(calls=tuple(calls))
+
         for phases in (self._prologue, self._schedule):
             for i, phase in enumerate(phases):
-                calls = list(phase.calls)
-                for k, (live, what) in enumerate(phase.who):
-                    if live.name == instance and what == call:
-                        fn, args = calls[k]
-                        calls[k] = (lambda *a, fn=fn: manipulator(lambda: fn(*a), clock.value),
-                                    args)
-                        wrapped += 1
-                phases[i] = phase._replace(calls=tuple(calls))
+                phases[i] = wrap(phase)
+                if phase.typed is not None:
+                    phases[i] = phases[i]._replace(typed=wrap(phase.typed))
         if not wrapped:
             raise KeyError(f"no {call} of {instance} in the schedule")
         self._split()
@@ -385,7 +500,7 @@ class Master:
     def _run_phases(self, phases, t: float) -> None:
         """Run compiled phases at communication point t (``self._t`` already holds t)."""
         buf = self.buffer
-        for gather, calls, stepping, who in phases:
+        for gather, calls, stepping, who, typed in phases:
             if gather is not None:
                 buf[gather[0]] = buf[gather[1]]
             try:
@@ -396,11 +511,54 @@ class Master:
                 else:
                     if stepping:
                         self.steps_done += len(calls)
+                    if typed is not None:
+                        self._run_typed(typed, t)
                     continue
                 exc = None
+            except Fault:  # from the typed calls: already named
+                raise
             except Exception as error:  # the slave's Python error, surfaced by PyDLL
                 exc = error
             self._raise_failed(calls, who, args, stepping, t, status if exc is None else None, exc)
+
+    def _run_typed(self, part: TypedCalls, t: float) -> None:
+        """A phase's Integer and Boolean calls that are due (``TypedCalls``)."""
+        memo = part.memo
+        if part.src is not None:  # set: the calls whose connected values changed
+            ib = self.ibuffer
+            values = ib[part.src]
+            key = values.tobytes()
+            if key == memo[0]:
+                return
+            due = (range(len(part.calls)) if memo[0] is None else
+                   np.flatnonzero(np.logical_or.reduceat(values != memo[1], part.starts)))
+            ib[part.dst] = values
+            memo[0], memo[1] = key, values
+        else:  # get: the guarded calls of instances whose revision changed, and the others
+            due = part.always
+            if part.guarded is not None and len(part.guarded):
+                revisions = self.buffer[part.revisions]
+                key = revisions.tobytes()
+                if key != memo[0]:
+                    changed = (part.guarded if memo[0] is None else
+                               part.guarded[revisions != memo[1]])
+                    memo[0], memo[1] = key, revisions
+                    due = (*changed.tolist(), *due)
+        calls = part.calls
+        status, args = 0, None
+        try:
+            for k in due:
+                fn, args = calls[k]
+                status = fn(*args)
+                if status > 1:
+                    break
+            else:
+                return
+            exc = None
+        except Exception as error:  # noqa: BLE001 - as in _run_phases
+            exc = error
+        memo[0] = memo[1] = None  # not all made: make them all next time
+        self._raise_failed(calls, part.who, args, False, t, status if exc is None else None, exc)
 
     def _raise_failed(self, calls, who, args, stepping, t, status, exc) -> None:
         """The call made with ``args`` failed: count the steps before it, mark it, raise its Fault."""
@@ -408,7 +566,8 @@ class Master:
         live, what = who[index]
         if stepping:
             self.steps_done += index
-        where = ("call", next((k for k, p in enumerate(self._schedule) if p.calls is calls), None))
+        where = ("call", next((k for k, p in enumerate(self._schedule) if p.calls is calls
+                               or (p.typed is not None and p.typed.calls is calls)), None))
         if exc is not None:
             live.failed = True
             raise Fault(f"{live.name}: {what} failed at t={t:g} s: {exc}", live.name, t,
@@ -454,9 +613,13 @@ class Master:
             self._check_clocks(t)
 
     def values(self) -> dict[str, np.ndarray]:
-        """The recorded signals at the sampled point, per drifter (copies)."""
-        buf = self.buffer
-        return {sig: buf[idx] for sig, idx in self.record_slots.items()}
+        """The recorded signals at the sampled point, per drifter (copies, float: an Integer
+        such as the phase code as its float value, NaN where absent)."""
+        buf, ib = self.buffer, self.ibuffer
+        out = {sig: buf[idx] for sig, idx in self.record_slots.items()}
+        for sig, positions, islots in self._typed_records:
+            out[sig][positions] = ib[islots]
+        return out
 
     def advance(self, t: float) -> None:
         """From t to t + h: the rest of the schedule (set u, doStep, ...)."""

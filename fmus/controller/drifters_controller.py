@@ -2,6 +2,8 @@
 
 The mission logic is fmus/model/autonomy.py; this class only binds FMI variables to it.
 """
+import operator
+
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Variability, String
 
 from ..model import autonomy, link, relative, sampling, signals
@@ -28,10 +30,10 @@ class Controller(Slave):
             for sig in signals.NEIGHBOUR:
                 self.input(signals.neighbour_input(sig.name, side), 0.0,
                            f"{side} neighbour's {sig.description}", sig.unit)
-            for name in heard:
+            for name in heard:  # Reals, and the flags and counts as Boolean and Integer
                 start = autonomy.NEVER if name == "t_surface" else 0.0
-                self.input(signals.neighbour_input(name, side), start,
-                           f"{side} neighbour's {broadcast[name].description}", broadcast[name].unit)
+                self.signal_input(broadcast[name], signals.neighbour_input(name, side), start,
+                                  f"{side} neighbour's {broadcast[name].description}")
                 self.route(signals.neighbour_input(name, side), vars(self._heard[side]), name)
             # optional: the held message's send time and the range measured with it (a link
             # block's outputs); the relative laws read these instead of any position
@@ -50,9 +52,14 @@ class Controller(Slave):
             self.output(sig.name, sig.description, sig.unit)
         self.output(signals.RECOVER.name, signals.RECOVER.description, signals.RECOVER.unit,
                     derived=False)
-        for sig in signals.BROADCAST:
-            self.output(sig.name, f"{sig.description} (to the neighbours)", sig.unit,
-                        derived=False)  # written by advance(), not refresh()
+        for sig in signals.BROADCAST:  # written by advance(), not refresh()
+            self.signal_output(sig, description=f"{sig.description} (to the neighbours)",
+                               derived=False)
+        # the broadcast's flags and counts change a few times a mission: say when, so that a
+        # master need not read them at every step (signals.DISCRETE_REVISION)
+        self.revision_output(derived=False)
+        self._discrete = operator.attrgetter(*(
+            s.name for s in signals.BROADCAST if s.type != signals.REAL))
         self.failure = ""
         self.register_variable(String("failure", causality=Fmi2Causality.output,
                                       variability=Fmi2Variability.discrete,
@@ -65,6 +72,7 @@ class Controller(Slave):
 
     def start(self):
         self.logic = autonomy.DrifterLogic(Settings.from_parameters(self))
+        self.discrete_revision += 1.0  # a new logic: its broadcast may differ from what was read
         # the broadcast outputs are the logic's own Broadcast, read in place at every get
         for name in autonomy.BROADCAST:
             self.route(name, vars(self.logic.broadcast))
@@ -111,9 +119,12 @@ class Controller(Slave):
         self._dt = dt
         stamps = ((self.t_sent_left, self.v_left, self.a_left, self.t_sent_right, self.v_right,
                    self.a_right) if self.logic.s.links else None)
+        before = self._discrete(self.logic.broadcast)
         self.logic.advance(t, dt, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.x_right,
                            self._heard["left"], self._heard["right"], self._sample(dt),
                            ranges=self.ranges(), stamps=stamps)
+        if self._discrete(self.logic.broadcast) != before:
+            self.discrete_revision += 1.0
         self.failure = self.logic.failure
         self.recover = self.logic.recover
 

@@ -23,17 +23,23 @@ class Link(Slave):
                        "errors under one seed)", kind="integer", minimum=0, maximum=SEED_MAX)
         self._names = signals.names(signals.LINKED)
         self._starts = tuple(autonomy.NEVER if n == "t_surface" else 0.0 for n in self._names)
-        for sig, start in zip(signals.LINKED, self._starts):
-            self.input(sig.name, start, f"sender's {sig.description}", sig.unit)
+        for sig, start in zip(signals.LINKED, self._starts):  # flags Boolean, counts Integer
+            self.signal_input(sig, start=start, description=f"sender's {sig.description}")
         self.input(signals.RECEIVER.name, 0.0, signals.RECEIVER.description, signals.RECEIVER.unit)
         for sig, start in zip(signals.LINKED, self._starts):
-            self.output(signals.held(sig.name), f"held message: sender's {sig.description}",
-                        sig.unit)
-            setattr(self, signals.held(sig.name), start)  # before the first message arrives
+            self.signal_output(sig, signals.held(sig.name),
+                               f"held message: sender's {sig.description}")
+            # before the first message arrives: the input's start value
+            setattr(self, signals.held(sig.name), getattr(self, sig.name))
         for sig in signals.MESSAGE:
             self.output(sig.name, sig.description, sig.unit)
+        # the held flags and counts change only when a message arrives: say when (a master may
+        # skip reading them meanwhile)
+        self.revision_output(derived=True)
         self.t_sent = link.NOT_SENT
         self._held_names = tuple(signals.held(n) for n in self._names)
+        self._discrete = tuple(i for i, sig in enumerate(signals.LINKED)
+                               if sig.type != signals.REAL)  # where they are in a message
         self.model = None
         self._shown = None  # the message the outputs show
         self.start()
@@ -42,6 +48,7 @@ class Link(Slave):
         self.model = link.Link(self.delay, self.period, self.loss, self.range_sigma, self.seed,
                                self.stream)
         self._shown = None
+        self.discrete_revision += 1.0
 
     def _values(self):
         return tuple(getattr(self, n) for n in self._names)
@@ -55,6 +62,8 @@ class Link(Slave):
         m = self.model.outputs(self._time, self._values(), self.x, self.x_receiver)
         if m is None or m is self._shown:
             return
+        if self._shown is None or any(m.values[i] != self._shown.values[i] for i in self._discrete):
+            self.discrete_revision += 1.0
         self._shown = m
         for name, value in zip(self._held_names, m.values):
             setattr(self, name, value)

@@ -1,4 +1,4 @@
-"""Every signal that crosses a block boundary: its name, unit and meaning, written once.
+"""Every signal that crosses a block boundary: its name, unit, meaning and FMI type, written once.
 
 The slaves declare their variables from this table (``fmus/slave_base.py``, the controller), the
 system wires the blocks by these names (``orchestrator/system.py``), the contract checks foreign
@@ -8,7 +8,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-from .autonomy import Broadcast
+from .autonomy import NEVER, PHASES, Broadcast
+
+REAL, INTEGER, BOOLEAN = "Real", "Integer", "Boolean"  #: FMI 2.0 types a signal travels as
 
 
 @dataclass(frozen=True)
@@ -16,6 +18,9 @@ class Signal:
     name: str
     unit: str
     description: str
+    type: str = REAL  #: REAL, INTEGER (a count or a code) or BOOLEAN (a flag)
+    minimum: int | None = None  #: an INTEGER's FMI min/max, where its meaning bounds it
+    maximum: int | None = None
 
 
 def names(signals) -> tuple[str, ...]:
@@ -63,10 +68,40 @@ CONTROL = (COMMAND,
            Signal("e", "1", "tracking error d - w"))
 
 _BROADCAST_UNITS = {"alpha_hat": "m2/s", "k_hat": "rad/m", "omega_hat": "rad/s", "phi_hat": "rad",
-                    "t_surface": "s"}
+                    "t_surface": "s", **{f"{term}_{end}": unit for end in "LR" for term, unit in (
+                        ("sum_alpha", "m2/s"), ("sum_k", "rad/m"), ("sum_omega", "rad/s"))}}
+_CODES = ", ".join(f"{code} {name}" for code, name in sorted(PHASES.items()))
+#: the broadcast's flags (FMI Boolean) and counts and codes (FMI Integer, with their bounds); the
+#: other fields are Reals.  What each means: fmus/model/autonomy.py (Broadcast, the chains)
+_BROADCAST_TYPES = {
+    "has_estimate": (BOOLEAN, None, None, "this drifter has an estimate of the wave"),
+    "estimated_L": (BOOLEAN, None, None, "it and every drifter to its left have an estimate"),
+    "estimated_R": (BOOLEAN, None, None, "it and every drifter to its right have an estimate"),
+    "ready_L": (BOOLEAN, None, None, "it and every drifter to its left are ready to surface"),
+    "ready_R": (BOOLEAN, None, None, "it and every drifter to its right are ready to surface"),
+    "count_L": (INTEGER, 0, None, "number of drifters to its left (hop count from the left end)"),
+    "count_R": (INTEGER, 0, None, "number of drifters to its right (hop count from the right end)"),
+    "phase": (INTEGER, min(PHASES), max(PHASES), f"mission phase: {_CODES}"),
+    "n_est_L": (INTEGER, 0, None, "number of estimates summed from the left end to here"),
+    "n_est_R": (INTEGER, 0, None, "number of estimates summed from the right end to here"),
+}
+
+_REALS = {"alpha_hat": "estimate of alpha", "k_hat": "estimate of k", "omega_hat": "estimate of omega",
+          "phi_hat": "estimate of phi", "t_surface": f"common surfacing time ({NEVER:g}: none yet)"}
+
+
+def _broadcast(name: str) -> Signal:
+    kind, lo, hi, meaning = _BROADCAST_TYPES.get(name, (REAL, None, None, _REALS.get(name, name)))
+    return Signal(name, _BROADCAST_UNITS.get(name, "1"), f"broadcast: {meaning}", kind, lo, hi)
+
+
 #: what a controller tells its neighbours: autonomy.Broadcast's fields, in order
-BROADCAST = tuple(Signal(f.name, _BROADCAST_UNITS.get(f.name, "1"), f"broadcast: {f.name}")
-                  for f in fields(Broadcast))
+BROADCAST = tuple(_broadcast(f.name) for f in fields(Broadcast))
+#: a block's optional hint for masters: it changes whenever one of its Integer or Boolean outputs
+#: changes, so a master may skip reading those while it is unchanged (a Real, so that it comes
+#: with the Real outputs a master reads anyway: docs/interfaces.md, "Integer and Boolean signals")
+DISCRETE_REVISION = Signal("discrete_revision", "1", "changes whenever an Integer or Boolean "
+                           "output changes (a master may skip reading those while it does not)")
 ESTIMATES = tuple(s.name for s in BROADCAST if s.name.endswith("_hat"))  #: recorded per drifter
 
 # --- the link: one sender's signals in, the last message that arrived out (fmus/model/link.py) --
@@ -96,3 +131,8 @@ def neighbour_input(name: str, side: str) -> str:
 
 def by_name(*groups) -> dict[str, Signal]:
     return {s.name: s for group in groups for s in group}
+
+
+def typed(signals, kind: str) -> tuple[str, ...]:
+    """The names of the signals of FMI type ``kind`` (REAL, INTEGER, BOOLEAN), in order."""
+    return tuple(s.name for s in signals if s.type == kind)
