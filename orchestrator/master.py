@@ -61,18 +61,20 @@ class CompiledPhase(NamedTuple):
     calls: tuple  #: (function, arguments), arguments all prebuilt ctypes objects
     stepping: bool  #: a doStep phase (counts FMU steps)
     who: tuple  #: (instance, FMI function name) of each call, for faults and manipulators
-    typed: "TypedCalls | None" = None  #: the phase's Integer and Boolean calls, after the Reals
+    run_typed: object = None  #: run(t): the phase's Integer and Boolean calls that are due
+    typed: "TypedCalls | None" = None  #: what run_typed makes (for faults and manipulators)
 
 
 class TypedCalls(NamedTuple):
-    """A phase's fmi2Set/GetInteger and fmi2Set/GetBoolean calls, made only when needed.
+    """A phase's fmi2Set/GetInteger and fmi2Set/GetBoolean calls, made only when needed
+    (``Master._typed_runner`` turns them into the phase's ``run_typed``).
 
     A set phase (``src`` given) copies ``ibuffer[src]`` to the calls' input slots ``dst`` and
     makes the calls whose values changed since it last made them (call k's values start at
-    ``starts[k]``); a get phase makes the ``guarded`` calls of an instance only when its
+    ``starts[k]``); it looks only after a typed value was fetched or received (``Master._epoch``
+    moved).  A get phase makes the ``guarded`` calls of an instance only when its
     ``discrete_revision``, read by the phase's Real call just before (``buffer[revisions]``, one
     per guarded call), changed, and the ``always`` calls (instances without one) every time.
-    ``memo`` holds what they last saw: [bytes, values] (None before the first time: all calls).
     """
     calls: tuple  #: (function, arguments), as CompiledPhase.calls
     who: tuple
@@ -82,7 +84,6 @@ class TypedCalls(NamedTuple):
     guarded: np.ndarray | None = None  #: indices into calls
     revisions: np.ndarray | None = None  #: buffer slot of each guarded call's revision
     always: tuple = ()  #: indices into calls
-    memo: list = None
 
 
 @dataclass
@@ -257,7 +258,7 @@ class Master:
         Optional contract variables the FMU lacks are left out: their calls shrink, their
         connections vanish (the input keeps its start value) and their records read NaN; outputs
         that no connection and no record reads are not fetched.
-        A ``CompiledPhase`` is ``(gather, calls, stepping, who, typed)``: ``gather`` is the
+        A ``CompiledPhase`` is ``(gather, calls, stepping, who, run_typed, typed)``: ``gather`` is the
         ``(dst, src)`` index pair that feeds a ``set`` phase its connected Real values
         (``buf[dst] = buf[src]``, None when no call of the phase needs it: a set whose inputs are
         one contiguous run of another instance's outputs points straight at those, like the
@@ -266,7 +267,8 @@ class Master:
         pointer, value references, their count and a pointer into the buffer; a ``step`` passes
         ``self._t``, a c_double the loop sets once per step, the step size and fmi2True);
         ``who`` names each call's instance for faults; ``typed`` (``TypedCalls``) the phase's
-        Integer and Boolean calls, into ``ibuffer``.
+        Integer and Boolean calls, into ``ibuffer``, and ``run_typed`` the function making those
+        that are due.
         """
         slots: dict[tuple[str, str], int] = {}  # Reals: index into buffer
         islots: dict[tuple[str, str], int] = {}  # Integers, Booleans: index into ibuffer
@@ -347,6 +349,7 @@ class Master:
         self._slots, self._islots = slots, islots
         self._t = ctypes.c_double(0.0)  # the doStep communication point, set once per step
         self._h = ctypes.c_double(0.0)  # the step size, set by run()
+        self._epoch = [0]  # moves whenever typed values may have changed in ibuffer
         compiled = [self._compile(kind_, calls, feeds) for kind_, calls in phases]
         n_pro = len(self.system.prologue)
         self._prologue, self._schedule = compiled[:n_pro], compiled[n_pro:]
@@ -354,6 +357,9 @@ class Master:
         self._prologue = [p if p.typed is None or p.typed.guarded is None else p._replace(
             typed=p.typed._replace(guarded=None, always=tuple(range(len(p.typed.calls)))))
             for p in self._prologue]
+        self._prologue, self._schedule = ([p._replace(run_typed=self._typed_runner(p.typed))
+                                           if p.typed is not None else p for p in phases]
+                                          for phases in (self._prologue, self._schedule))
         self._split()
         self._clocks = [c for c in (self._clock(live) for live in self.instances.values()) if c]
 
@@ -414,16 +420,14 @@ class Master:
         part = None
         if typed and kind == "set":
             part = TypedCalls(tuple(typed), tuple(typed_who), np.array(tsrc, dtype=np.intp),
-                              np.array(tdst, dtype=np.intp), np.array(starts, dtype=np.intp),
-                              memo=[None, None])
+                              np.array(tdst, dtype=np.intp), np.array(starts, dtype=np.intp))
         elif typed:
             guarded = [k for k, g in enumerate(guards) if g >= 0]
             part = TypedCalls(tuple(typed), tuple(typed_who),
                               guarded=np.array(guarded, dtype=np.intp),
                               revisions=np.array([guards[k] for k in guarded], dtype=np.intp),
-                              always=tuple(k for k, g in enumerate(guards) if g < 0),
-                              memo=[None, None])
-        return CompiledPhase(gather, tuple(entries), kind == "step", tuple(who), part)
+                              always=tuple(k for k, g in enumerate(guards) if g < 0))
+        return CompiledPhase(gather, tuple(entries), kind == "step", tuple(who), typed=part)
 
     def _image_of(self, instance: str) -> FMUImage:
         live = self.instances.get(instance)
@@ -484,7 +488,9 @@ class Master:
             for i, phase in enumerate(phases):
                 phases[i] = wrap(phase)
                 if phase.typed is not None:
-                    phases[i] = phases[i]._replace(typed=wrap(phase.typed))
+                    typed = wrap(phase.typed)
+                    phases[i] = phases[i]._replace(typed=typed,
+                                                   run_typed=self._typed_runner(typed))
         if not wrapped:
             raise KeyError(f"no {call} of {instance} in the schedule")
         self._split()
@@ -500,7 +506,7 @@ class Master:
     def _run_phases(self, phases, t: float) -> None:
         """Run compiled phases at communication point t (``self._t`` already holds t)."""
         buf = self.buffer
-        for gather, calls, stepping, who, typed in phases:
+        for gather, calls, stepping, who, run_typed, _ in phases:
             if gather is not None:
                 buf[gather[0]] = buf[gather[1]]
             try:
@@ -511,8 +517,8 @@ class Master:
                 else:
                     if stepping:
                         self.steps_done += len(calls)
-                    if typed is not None:
-                        self._run_typed(typed, t)
+                    if run_typed is not None:
+                        run_typed(t)
                     continue
                 exc = None
             except Fault:  # from the typed calls: already named
@@ -521,44 +527,75 @@ class Master:
                 exc = error
             self._raise_failed(calls, who, args, stepping, t, status if exc is None else None, exc)
 
-    def _run_typed(self, part: TypedCalls, t: float) -> None:
-        """A phase's Integer and Boolean calls that are due (``TypedCalls``)."""
-        memo = part.memo
-        if part.src is not None:  # set: the calls whose connected values changed
-            ib = self.ibuffer
-            values = ib[part.src]
-            key = values.tobytes()
+    def typed_received(self) -> None:
+        """Integer or Boolean values were written into ``ibuffer`` from outside (a shard's
+        exchange): the next set phases look at them."""
+        self._epoch[0] += 1
+
+    def _typed_runner(self, part: TypedCalls):
+        """``run(t)``: the calls of ``part`` that are due (``TypedCalls``), as a closure over
+        prebuilt arrays (the hot loop's cost while nothing changed: an integer compare for a set
+        phase, one gather and a bytes compare for a get phase)."""
+        ib, buf, epoch = self.ibuffer, self.buffer, self._epoch
+        calls, who, raise_failed = part.calls, part.who, self._raise_failed
+        memo = [None, None, -1]  # last bytes, last values, epoch last looked at
+
+        def make(due, t):
+            status, args = 0, None
+            try:
+                for k in due:
+                    fn, args = calls[k]
+                    status = fn(*args)
+                    if status > 1:
+                        break
+                else:
+                    return
+                exc = None
+            except Exception as error:  # noqa: BLE001 - as in _run_phases
+                exc = error
+            memo[0] = memo[1] = None  # not all made: make them all next time
+            raise_failed(calls, who, args, False, t, status if exc is None else None, exc)
+
+        if part.src is not None:
+            src, dst, starts, every = part.src, part.dst, part.starts, range(len(calls))
+
+            def run_set(t):
+                if memo[2] == epoch[0]:
+                    return  # no typed value fetched or received since: none changed
+                memo[2] = epoch[0]
+                values = ib[src]
+                key = values.tobytes()
+                if key == memo[0]:
+                    return
+                due = (every if memo[0] is None else
+                       np.flatnonzero(np.logical_or.reduceat(values != memo[1], starts)))
+                ib[dst] = values
+                memo[0], memo[1] = key, values
+                make(due, t)
+
+            return run_set
+        always, guarded, revisions = part.always, part.guarded, part.revisions
+        if guarded is None or not len(guarded):
+            def run_always(t):
+                epoch[0] += 1
+                make(always, t)
+
+            return run_always
+
+        def run_get(t):
+            key = buf[revisions].tobytes()
             if key == memo[0]:
+                if always:
+                    epoch[0] += 1
+                    make(always, t)
                 return
-            due = (range(len(part.calls)) if memo[0] is None else
-                   np.flatnonzero(np.logical_or.reduceat(values != memo[1], part.starts)))
-            ib[part.dst] = values
+            values = buf[revisions]
+            due = guarded if memo[0] is None else guarded[values != memo[1]]
             memo[0], memo[1] = key, values
-        else:  # get: the guarded calls of instances whose revision changed, and the others
-            due = part.always
-            if part.guarded is not None and len(part.guarded):
-                revisions = self.buffer[part.revisions]
-                key = revisions.tobytes()
-                if key != memo[0]:
-                    changed = (part.guarded if memo[0] is None else
-                               part.guarded[revisions != memo[1]])
-                    memo[0], memo[1] = key, revisions
-                    due = (*changed.tolist(), *due)
-        calls = part.calls
-        status, args = 0, None
-        try:
-            for k in due:
-                fn, args = calls[k]
-                status = fn(*args)
-                if status > 1:
-                    break
-            else:
-                return
-            exc = None
-        except Exception as error:  # noqa: BLE001 - as in _run_phases
-            exc = error
-        memo[0] = memo[1] = None  # not all made: make them all next time
-        self._raise_failed(calls, part.who, args, False, t, status if exc is None else None, exc)
+            epoch[0] += 1
+            make((*due.tolist(), *always), t)
+
+        return run_get
 
     def _raise_failed(self, calls, who, args, stepping, t, status, exc) -> None:
         """The call made with ``args`` failed: count the steps before it, mark it, raise its Fault."""

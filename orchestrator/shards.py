@@ -115,10 +115,14 @@ class Shard:
                                             self._outs),
                                            (cross.get((peer, self.rank), {}), self._recvs,
                                             self._ins)):
-                slots = np.array([master.slot_of(*k) for k in keys], dtype=np.intp)
-                message = np.zeros(2 + len(slots))
+                # Reals, then Integers and Booleans (exact as doubles): [status, step, ...]
+                reals = [master.slot_of(*k) for k in keys if master.slot_of(*k) is not None]
+                typed = [master.typed_slot_of(*k) for k in keys if master.slot_of(*k) is None]
+                slots = np.array(reals, dtype=np.intp)
+                islots = np.array(typed, dtype=np.intp) if typed else None
+                message = np.zeros(2 + len(reals) + len(typed))
                 messages.append((peer, message))
-                arrays.append((message, slots))
+                arrays.append((message, slots, islots))
         self._signals = list(self.system.records)
 
     # -- running ---------------------------------------------------------------------------------
@@ -174,20 +178,31 @@ class Shard:
 
     def _on_exchange(self, t: float) -> None:
         n = self._index(t)
-        buf = self.master.buffer
-        for message, slots in self._outs:
+        buf, ib = self.master.buffer, self.master.ibuffer
+        for message, slots, islots in self._outs:
             message[0], message[1] = OK, n
-            np.take(buf, slots, out=message[2:])
+            if islots is None:
+                np.take(buf, slots, out=message[2:])
+            else:
+                np.take(buf, slots, out=message[2:2 + len(slots)])
+                message[2 + len(slots):] = ib[islots]
         self.transport.exchange(self._sends, self._recvs)
         self.exchanged = n
-        for message, _ in self._ins:
+        for message, _, _ in self._ins:
             if message[0] != OK:
                 raise _Stop
             if message[1] != n:
                 raise MasterError(f"internal: shard {self.rank} at step {n} got step "
                                   f"{message[1]:g}")
-        for message, slots in self._ins:
-            buf[slots] = message[2:]
+        for message, slots, islots in self._ins:
+            if islots is None:
+                buf[slots] = message[2:]
+            else:
+                buf[slots] = message[2:2 + len(slots)]
+                received = message[2 + len(slots):]
+                if not np.array_equal(ib[islots], received):
+                    ib[islots] = received
+                    self.master.typed_received()
 
     def _on_record(self, t: float, values: dict):
         n = self._index(t)
@@ -219,7 +234,7 @@ class Shard:
         kind, m = where
         while True:
             if kind == "E":
-                for message, _ in self._outs:
+                for message, _, _ in self._outs:
                     message[0], message[1] = STOP, m
                 self.transport.exchange(self._sends, self._recvs)
                 self.exchanged = m

@@ -64,6 +64,10 @@ def _vehicles(names, prefix="vehicle") -> list[str]:
 
 
 _CONTROLLER_OUTPUTS = (*signals.ESTIMATES, "phase")
+_TYPES = {s.name: s.type for s in signals.BROADCAST}  #: phase is an Integer (the phase code)
+#: ecos reads each type with its own call
+_GETTERS = {signals.REAL: lambda sim: sim.get_real, signals.INTEGER: lambda sim: sim.get_integer,
+            signals.BOOLEAN: lambda sim: sim.get_bool}
 
 
 def typed_parameters(ssp_path: str | Path):
@@ -198,7 +202,8 @@ def _run_ecos(ecospy, sim, vehicles, ctrls, step, stop_time, parameter_set) -> T
     run = ToolRun("ecos", step, sim.get_time(),
                   np.array([sim.get_real(f"{v}::x") for v in vehicles]),
                   np.array([sim.get_real(f"{v}::z") for v in vehicles]),
-                  {s: np.array([sim.get_real(f"{c}::{s}") for c in ctrls])
+                  {s: np.array([_GETTERS[_TYPES[s]](sim)(f"{c}::{s}") for c in ctrls],
+                               dtype=float)
                    for s in _CONTROLLER_OUTPUTS})
     sim.terminate()
     return run

@@ -54,3 +54,57 @@ def test_fmpy_simulate_of_a_drifter_in_still_water_keeps_it_still(every_block):
                           output=["x", "z"])
     assert result["time"][-1] == pytest.approx(100.0)
     assert np.all(result["x"] == 5.0) and np.all(result["z"] == -30.0)
+
+
+# the controller's broadcast, as the paper's protocol uses it (fmus/model/autonomy.py): written
+# here, not taken from the table the slaves declare their variables from
+FLAGS = ("has_estimate", "estimated_L", "estimated_R", "ready_L", "ready_R")
+COUNTS = ("count_L", "count_R", "n_est_L", "n_est_R")  # and the phase code, -1 ... 4
+
+
+def scalar_variables(fmu):
+    """name -> (causality, variability, type element) from the FMU's own modelDescription.xml."""
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    with zipfile.ZipFile(fmu) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    return {v.get("name"): (v.get("causality"), v.get("variability"), v[0])
+            for v in root.iter("ScalarVariable")}
+
+
+@pytest.mark.parametrize("block", ["controller", "link"])
+def test_flags_are_boolean_and_counts_integer_in_the_built_fmus(every_block, block):
+    variables = scalar_variables(every_block[block])
+    if block == "controller":  # its broadcast out, what it hears of each neighbour in
+        names = {n: "output" for n in (*FLAGS, *COUNTS, "phase")}
+        names.update({f"{n}_{end}_{side}": "input" for side, end in (("left", "L"), ("right", "R"))
+                      for n in ("estimated", "ready", "count", "n_est")})
+    else:  # a link carries every field in and holds it out
+        names = {n: "input" for n in (*FLAGS, *COUNTS, "phase")}
+        names.update({f"{n}_held": "output" for n in (*FLAGS, *COUNTS, "phase")})
+    for name, causality in names.items():
+        assert name in variables, name
+        got_causality, variability, element = variables[name]
+        assert (got_causality, variability) == (causality, "discrete"), name
+        base = name.removesuffix("_held").removesuffix("_left").removesuffix("_right")
+        if base in FLAGS:
+            assert element.tag == "Boolean", name
+            assert element.get("start") in (None, "false"), name
+        elif base == "phase":  # the phase code: -1 failed, 0 estimate, ..., 4 done
+            assert (element.tag, element.get("min"), element.get("max")) == ("Integer", "-1", "4")
+        else:
+            assert (element.tag, element.get("min")) == ("Integer", "0"), name
+    # what a master may skip reading them by: a Real that moves when one of them changes
+    causality, _, element = variables["discrete_revision"]
+    assert (causality, element.tag) == ("output", "Real")
+    # and nothing else in the broadcast became a flag or a count
+    assert {n for n, (_, _, e) in variables.items() if e.tag in ("Boolean", "Integer")
+            and variables[n][0] != "parameter"} == set(names)
+
+
+def test_fmpy_validate_passes_for_every_block(every_block):
+    from fmpy.validation import validate_fmu
+
+    for block, path in every_block.items():
+        assert validate_fmu(str(path)) == [], block

@@ -7,6 +7,7 @@ own master on the same FMUs.
 """
 import math
 import pathlib
+import re
 import subprocess
 import sys
 import zipfile
@@ -129,6 +130,29 @@ def test_ssd_lists_every_component_connection_and_parameter_of_the_system(
         assert kinds[sc] == "output"
         kinds = {c.get("name"): c.get("kind") for c in comps[ee].iter(f"{SSD}Connector")}
         assert kinds[ec] == "input"
+
+
+FLAGS = {"has_estimate", "estimated_L", "estimated_R", "ready_L", "ready_R"}
+COUNTS = {"count_L", "count_R", "n_est_L", "n_est_R", "phase"}
+
+
+def test_connections_join_connectors_of_one_type_flags_boolean_counts_integer(fmus, tmp_path):
+    """SSP 1.0 wants both ends of a connection of one type: the broadcast's flags are
+    ssc:Boolean and its counts ssc:Integer at every end, through the links too."""
+    m = mission.load(ROOT / "examples" / "fig2_links.toml")
+    root = read_tree(ssp.export(m, tmp_path, fmus))
+    types = {(c.get("name"), k.get("name")): next(iter(k)).tag[len(SSC):]
+             for c in root.iter(f"{SSD}Component") for k in c.iter(f"{SSD}Connector")}
+    seen = set()
+    for c in root.iter(f"{SSD}Connection"):
+        start = types[(c.get("startElement"), c.get("startConnector"))]
+        end = types[(c.get("endElement"), c.get("endConnector"))]
+        assert start == end, (c.attrib, start, end)
+        base = re.sub(r"_(held|left|right)$", "", c.get("endConnector"))
+        want = "Boolean" if base in FLAGS else "Integer" if base in COUNTS else "Real"
+        assert end == want, c.attrib
+        seen.add(want)
+    assert seen == {"Boolean", "Integer", "Real"}
 
 
 def test_default_experiment_and_step_size(exported, fig2):

@@ -73,6 +73,7 @@ class Controller(Slave):
     def start(self):
         self.logic = autonomy.DrifterLogic(Settings.from_parameters(self))
         self.discrete_revision += 1.0  # a new logic: its broadcast may differ from what was read
+        self._shown = self._discrete(self.logic.broadcast)  # the flags and counts at that revision
         # the broadcast outputs are the logic's own Broadcast, read in place at every get
         for name in autonomy.BROADCAST:
             self.route(name, vars(self.logic.broadcast))
@@ -119,11 +120,12 @@ class Controller(Slave):
         self._dt = dt
         stamps = ((self.t_sent_left, self.v_left, self.a_left, self.t_sent_right, self.v_right,
                    self.a_right) if self.logic.s.links else None)
-        before = self._discrete(self.logic.broadcast)
         self.logic.advance(t, dt, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.x_right,
                            self._heard["left"], self._heard["right"], self._sample(dt),
                            ranges=self.ranges(), stamps=stamps)
-        if self._discrete(self.logic.broadcast) != before:
+        now = self._discrete(self.logic.broadcast)  # only the logic writes its broadcast
+        if now != self._shown:
+            self._shown = now
             self.discrete_revision += 1.0
         self.failure = self.logic.failure
         self.recover = self.logic.recover
