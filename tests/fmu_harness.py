@@ -36,7 +36,12 @@ class Harness:
         self._set(values)
 
     def get(self, *names):
-        values = self.slave.getReal([self.vars[n].valueReference for n in names])
+        """Values of ``names``, each read with its type's call (Integers and Booleans as
+        numbers: a flag is 0 or 1)."""
+        read = {"Real": self.slave.getReal, "Integer": self.slave.getInteger,
+                "Boolean": self.slave.getBoolean}
+        values = [float(read[self.vars[n].type]([self.vars[n].valueReference])[0])
+                  for n in names]
         return values[0] if len(names) == 1 else values
 
     def step(self, h):

@@ -44,7 +44,16 @@ class SourceHarness:
         self._set(values)
 
     def get(self, *names):
-        values = self.slave.get_real([self.vars[n].value_reference for n in names])
+        """Values of ``names``, each read with its type's call (Integers and Booleans as
+        numbers: a flag is 0 or 1)."""
+        def read(var):
+            if isinstance(var, Boolean):
+                return self.slave.get_boolean([var.value_reference])[0]
+            if isinstance(var, Integer):
+                return self.slave.get_integer([var.value_reference])[0]
+            return self.slave.get_real([var.value_reference])[0]
+
+        values = [float(read(self.vars[n])) for n in names]
         return values[0] if len(names) == 1 else values
 
     def step(self, h):

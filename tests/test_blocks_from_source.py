@@ -65,7 +65,7 @@ def test_the_built_fmu_computes_what_the_source_slave_computes(block, tmp_path_f
     with SourceHarness(block, **params) as src, Harness(fmu, **params) as built:
         outputs = _outputs(src)
         assert sorted(outputs) == sorted(n for n, v in built.vars.items()
-                                         if v.causality == "output" and v.type == "Real")
+                                         if v.causality == "output" and v.type != "String")
         for _ in range(30):
             inputs = draw(rng)
             src.set(**inputs)
