@@ -76,14 +76,23 @@ class NaiveMaster:
                 if p.kind == "step":
                     slave.doStep(t, step)
                     self.steps_done += 1
-                elif p.kind == "get":
+                elif p.kind == "get":  # one call per variable, with its type's function
                     for var in variables:
-                        values[(name, var)] = slave.getReal([vrs[var][1]])[0]
+                        kind, vr = vrs[var]
+                        get = (slave.getReal if kind == "Real" else slave.getInteger
+                               if kind == "Integer" else slave.getBoolean)
+                        values[(name, var)] = float(get([vr])[0])
                 else:
                     for var in variables:
                         src = feeds[(name, var)]
                         values[(name, var)] = values[src]
-                        slave.setReal([vrs[var][1]], [values[src]])
+                        kind, vr = vrs[var]
+                        if kind == "Real":
+                            slave.setReal([vr], [values[src]])
+                        elif kind == "Integer":
+                            slave.setInteger([vr], [int(values[src])])
+                        else:
+                            slave.setBoolean([vr], [bool(values[src])])
 
         for p in self.system.prologue:
             phase(p, 0.0)
