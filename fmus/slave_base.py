@@ -299,19 +299,17 @@ class Slave(Fmi2Slave):
             self._unstarted = True
 
     def set_integer(self, vrs, values):
-        if self._homes is None:
-            self._tables()
-        homes, keys = self._int_homes, self._keys
-        for vr, value in zip(vrs, values):
-            homes[vr][keys[vr]] = value
-        self._stale = True
-        if not self._initialised:
-            self._unstarted = True
+        self._set_typed("_int_homes", vrs, values)
 
     def set_boolean(self, vrs, values):
+        self._set_typed("_bool_homes", vrs, values)
+
+    def _set_typed(self, table: str, vrs, values):
+        """set_real's twin for the Integer and Boolean homes (called only when a value changed,
+        orchestrator/master.py, so the extra call costs nothing per step)."""
         if self._homes is None:
             self._tables()
-        homes, keys = self._bool_homes, self._keys
+        homes, keys = getattr(self, table), self._keys
         for vr, value in zip(vrs, values):
             homes[vr][keys[vr]] = value
         self._stale = True
