@@ -582,6 +582,9 @@ def main() -> None:
                     result[f"{other}_machine"] = previous.get(f"{other}_machine",
                                                               previous["machine"])
             result["checks"] = {**previous.get("checks", {}), **result["checks"]}
+        for other in set(previous) - set(result) - {"fig2", "fleet", "whole", "fig2_machine",
+                                                   "fleet_machine", "whole_machine"}:
+            result[other] = previous[other]  # the other benchmarks' parts (shards, floor, ...)
         if "sweep" in previous:  # benchmarks/sweep_speedup.py's part, if it ran
             result["sweep"] = previous["sweep"]
             result["checks"] = {**result["checks"], **{k: v for k, v in previous["checks"].items()
