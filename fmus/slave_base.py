@@ -198,7 +198,7 @@ class Slave(Fmi2Slave):
 
     def recover_input(self):
         """Optional input: the recovery model (fmus/model/sampling.recovered)."""
-        self.input(signals.RECOVER.name, 0.0, signals.RECOVER.description, signals.RECOVER.unit)
+        self.signal_input(signals.RECOVER, start=False)
 
     def engine_parameters(self):
         """The buoyancy engine's limits, shared by the vehicle slaves (vehicle.engine_step)."""

@@ -310,11 +310,19 @@ class Master:
                         and present(inst, revision) and kind(inst, revision) == "Real"
                         and revision not in groups["Real"]):
                     groups["Real"] += (revision,)  # read with the Reals: guards the typed gets
+                    guard = True
+                else:
+                    guard = False
                 if phase.kind == "step":
                     calls.append((inst, "Real", (), ()))
                 for t, names in groups.items():
                     if names:
-                        calls.append((inst, t, names, tuple(slot(inst, v) for v in names)))
+                        calls.append((inst, t, names, tuple(
+                            # a guarding revision has a slot per group of outputs it is read
+                            # with (a call's slots are contiguous; two phases may read it)
+                            slots.setdefault((inst, v, names), len(slots))
+                            if guard and v == revision and t == "Real"
+                            else slot(inst, v) for v in names)))
             phases.append((phase.kind, calls))
         for conn in connections:
             slot(*conn.src), slot(*conn.dst)
@@ -323,8 +331,8 @@ class Master:
         fetched = {(inst, v) for kind_, calls in phases if kind_ == "get"
                    for inst, _, vs, _ in calls for v in vs}
         # Real outputs in the order the step reads them: the first bad one is where a fault started
-        order = [slots[(inst, v)] for kind_, calls in phases[len(self.system.prologue):]
-                 if kind_ == "get" for inst, t, vs, _ in calls if t == "Real" for v in vs]
+        order = [i for kind_, calls in phases[len(self.system.prologue):]
+                 if kind_ == "get" for inst, t, _, idx in calls if t == "Real" for i in idx]
         self._output_order = np.array(list(dict.fromkeys(order)), dtype=np.intp)
         for keys in self.system.records.values():
             for key in keys:
@@ -393,9 +401,11 @@ class Master:
                     starts.append(len(tdst))
                     tdst += idx
                     tsrc += [islots[feeds[(inst_name, v)]] for v in var_names]
-                else:
-                    revision = (inst_name, signals.DISCRETE_REVISION.name)
-                    guards.append(slots.get(revision, -1))
+                else:  # guarded by the revision read with this instance's Reals, if it has one
+                    guards.append(next((i for inst, kind_, names, slots_ in calls
+                                        if inst == inst_name and kind_ == "Real"
+                                        for v, i in zip(names, slots_)
+                                        if v == signals.DISCRETE_REVISION.name), -1))
                 ptr = ctypes.cast(ibase + 4 * first, ctypes.POINTER(ctypes.c_int))
                 typed.append((fn, (live.component, vrs, ctypes.c_size_t(len(var_names)), ptr)))
                 typed_who.append((live, name))
@@ -619,7 +629,7 @@ class Master:
             bad = ~np.isfinite(live)
             produced = self._output_order[bad[self._output_order]]  # in call order, not copies
             at = produced[0] if produced.size else np.nonzero(bad)[0][0]
-            (inst, var), = [k for k, i in self._slots.items() if i == at]
+            (inst, var, *_), = [k for k, i in self._slots.items() if i == at]
             raise Fault(f"{inst}: output {var} = {self.buffer[at]} at t={t:g} s", inst, t,
                         ("output", (inst, var)))
 

@@ -298,7 +298,9 @@ def build(mission: Mission) -> System:
     ]
     # after initialisation, read every output another block reads before its producer's first get
     prologue = [Phase("get", tuple((v, position) for _, v, _ in line)),
-                Phase("get", tuple((c, (*commands, *broadcast)) for _, _, c in line))]
+                # as the schedule reads them: two groups, each with its own revision (master.py)
+                Phase("get", tuple((c, commands) for _, _, c in line)),
+                Phase("get", tuple((c, broadcast) for _, _, c in line))]
     records = {}
     for signal, role in ((*((s, 1) for s in state[:3]), *((s, 2) for s in sig.names(sig.CONTROL)),
                           ("phase", 2), *((p, 2) for p in sig.ESTIMATES))):

@@ -132,7 +132,7 @@ def test_ssd_lists_every_component_connection_and_parameter_of_the_system(
         assert kinds[ec] == "input"
 
 
-FLAGS = {"has_estimate", "estimated_L", "estimated_R", "ready_L", "ready_R"}
+FLAGS = {"has_estimate", "estimated_L", "estimated_R", "ready_L", "ready_R", "recover"}
 COUNTS = {"count_L", "count_R", "n_est_L", "n_est_R", "phase"}
 
 

@@ -105,8 +105,11 @@ def test_typed_calls_only_when_values_change_give_the_same_records(tmp_path, fmu
     for name in (*ctrls, *links):
         for call in ("fmi2GetInteger", "fmi2GetBoolean"):
             # without the revision: once per step and once more (the controllers' prologue, the
-            # links' sample at the last record); with it: a few times
-            assert every[(name, call)] == n + 1, (name, call)
+            # links' sample at the last record); a controller's recover (Boolean) once more per
+            # step, with its commands (read at the last record too, and in the prologue); with
+            # the revision: a few times
+            extra = n + 2 if name in ctrls and call == "fmi2GetBoolean" else 0
+            assert every[(name, call)] == n + 1 + extra, (name, call)
             assert 0 < calls[(name, call)] < n / 20, (name, call, calls[(name, call)])
     for name in ctrls:  # the neighbours' flags and counts are set when they change
         for call in ("fmi2SetInteger", "fmi2SetBoolean"):

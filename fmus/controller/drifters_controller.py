@@ -50,16 +50,16 @@ class Controller(Slave):
             self.input(sig.name, 0.0, f"{sig.description} of the flow sample", sig.unit)
         for sig in signals.CONTROL:
             self.output(sig.name, sig.description, sig.unit)
-        self.output(signals.RECOVER.name, signals.RECOVER.description, signals.RECOVER.unit,
-                    derived=False)
+        self.signal_output(signals.RECOVER, derived=False)
         for sig in signals.BROADCAST:  # written by advance(), not refresh()
             self.signal_output(sig, description=f"{sig.description} (to the neighbours)",
                                derived=False)
         # the broadcast's flags and counts change a few times a mission: say when, so that a
         # master need not read them at every step (signals.DISCRETE_REVISION)
         self.revision_output(derived=False)
-        self._discrete = operator.attrgetter(*(
-            s.name for s in signals.BROADCAST if s.type != signals.REAL))
+        flags = operator.attrgetter(*(s.name for s in signals.BROADCAST if s.type != signals.REAL))
+        # the typed outputs' values: the broadcast's flags and counts, and recover
+        self._discrete = lambda logic: (flags(logic.broadcast), logic.recover)
         self.failure = ""
         self.register_variable(String("failure", causality=Fmi2Causality.output,
                                       variability=Fmi2Variability.discrete,
@@ -73,7 +73,7 @@ class Controller(Slave):
     def start(self):
         self.logic = autonomy.DrifterLogic(Settings.from_parameters(self))
         self.discrete_revision += 1.0  # a new logic: its broadcast may differ from what was read
-        self._shown = self._discrete(self.logic.broadcast)  # the flags and counts at that revision
+        self._shown = self._discrete(self.logic)  # the flags and counts at that revision
         # the broadcast outputs are the logic's own Broadcast, read in place at every get
         for name in autonomy.BROADCAST:
             self.route(name, vars(self.logic.broadcast))
@@ -143,7 +143,7 @@ class Controller(Slave):
         self.logic.advance(t, dt, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.x_right,
                            self._heard["left"], self._heard["right"], self._sample(dt),
                            ranges=self.ranges(), stamps=stamps)
-        now = self._discrete(self.logic.broadcast)  # only the logic writes its broadcast
+        now = self._discrete(self.logic)  # only the logic writes its broadcast and recover
         if now != self._shown:
             self._shown = now
             self.discrete_revision += 1.0

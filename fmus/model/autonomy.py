@@ -265,10 +265,10 @@ class DrifterLogic:
             track.popleft()
 
     @property
-    def recover(self) -> float:
-        """1.0 from the surfacing on: the vehicle is recovered once at the surface (the
+    def recover(self) -> bool:
+        """True from the surfacing on: the vehicle is recovered once at the surface (the
         recovery model, fmus/model/sampling.recovered), so it stays where it surfaced."""
-        return 1.0 if self.phase in (SURFACE, DONE) else 0.0
+        return self.phase in (SURFACE, DONE)
 
     def _enter(self, phase: int, t: float) -> None:
         self.phase_end[self.phase] = t

@@ -43,5 +43,6 @@ def brought_to(fx, fz, gradient, dx, dz, dt):
 
 def recovered(recover, z) -> bool:
     """The recovery model: a drifter told to ``recover`` is taken out of the water, where it is,
-    once it has reached the surface (z >= 0); from then on it does not move."""
+    once it has reached the surface (z >= 0); from then on it does not move.  ``recover`` is a
+    flag (FMI Boolean; a float above 0.5 counts as true, for the reference's arrays)."""
     return recover > 0.5 and z >= 0.0

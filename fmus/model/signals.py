@@ -61,8 +61,8 @@ OWN = (*STATE, FLOW[1])  #: what a controller measures of itself (x, z, v, a, fz
 NEIGHBOUR = STATE[:1] + STATE[2:]  #: what it hears of each neighbour's vehicle (x, v, a)
 SIDES = ("left", "right")
 #: controller -> vehicle (optional): the recovery model, docs/ssp.md
-RECOVER = Signal("recover", "1", "1: the drifter is recovered once at the surface (it stays where "
-                 "it surfaced)")
+RECOVER = Signal("recover", "1", "true: the drifter is recovered once at the surface (it stays "
+                 "where it surfaced)", BOOLEAN)
 CONTROL = (COMMAND,
            Signal("w", "1", "virtual control: the transformed depth d = cos(pi z/H) to track"),
            Signal("e", "1", "tracking error d - w"))
