@@ -121,7 +121,7 @@ def build(directory: Path = DEFAULT_DIR, blocks=tuple(ALL_BLOCKS)) -> list[Path]
 def _stale(block: str, directory: Path) -> bool:
     path = fmu_path(block, directory)
     sources = _sources(block) + [Path(__file__), Path(export_library.__file__),
-                                 export_library.PATCH, Path(fmu_bytecode.__file__)]
+                                 *export_library.PATCHES, Path(fmu_bytecode.__file__)]
     return not path.exists() or path.stat().st_mtime < max(f.stat().st_mtime for f in sources)
 
 

@@ -3,10 +3,11 @@
 pythonfmu 0.7's binary aborts hosts at exit depending on the heap layout (its interpreter state
 is a namespace-scope ``std::shared_ptr`` released by two unload handlers) and crashes or stays
 silent when the slave script cannot be imported (numpy missing).  ``fmus/native/`` pins the
-public C++ source of pythonfmu 0.7.0 (MIT, with its license) and a small patch
-(``pythonfmu-0.7-exit.patch``; what it changes: docs/foreign_fmus.md, "The export library").
+public C++ source of pythonfmu 0.7.0 (MIT, with its license) and two small patches, applied in
+order: ``pythonfmu-0.7-exit.patch`` (the fixes) and ``pythonfmu-0.7-fast.patch`` (less work per
+FMI call); what they change: docs/foreign_fmus.md, "The export library".
 ``library()`` compiles the patched source once with g++ (no cmake needed: two .cpp files) and
-caches it under ``build/native/<key>/``, the key being a hash of the source, the patch, the
+caches it under ``build/native/<key>/``, the key being a hash of the source, the patches, the
 compile command and the Python headers' version; ``install()`` puts it into a built FMU in place
 of the wheel's.  Without g++, patch or Python headers the FMU keeps the wheel's binary and one
 warning line says so.
@@ -29,7 +30,7 @@ log = logging.getLogger(__name__)
 ROOT = Path(__file__).resolve().parents[1]
 NATIVE = ROOT / "fmus" / "native"
 SOURCE = NATIVE / "pythonfmu-0.7.0"  # pinned upstream source (commit 6e6f489, tag 0.7.0's tree)
-PATCH = NATIVE / "pythonfmu-0.7-exit.patch"
+PATCHES = (NATIVE / "pythonfmu-0.7-exit.patch", NATIVE / "pythonfmu-0.7-fast.patch")
 CACHE = ROOT / "build" / "native"
 SOURCES = ("src/pythonfmu/fmi2.cpp", "src/pythonfmu/PySlaveInstance.cpp")
 # as upstream's CMakeLists: C++17, the stable ABI (one binary serves any Python 3), no libpython
@@ -40,7 +41,7 @@ LIBRARY = "libpythonfmu-export.so"
 
 def _key(include: Path) -> str:
     digest = hashlib.sha256()
-    for path in sorted(p for p in SOURCE.rglob("*") if p.is_file()) + [PATCH]:
+    for path in sorted(p for p in SOURCE.rglob("*") if p.is_file()) + list(PATCHES):
         digest.update(path.relative_to(NATIVE).as_posix().encode() + b"\0" + path.read_bytes())
     digest.update(" ".join(FLAGS).encode())
     digest.update(f"{sys.version_info.major}.{sys.version_info.minor}:{include}".encode())
@@ -48,7 +49,7 @@ def _key(include: Path) -> str:
 
 
 def _missing_tools(include: Path) -> str | None:
-    if not PATCH.exists() or not SOURCE.is_dir():
+    if not all(p.exists() for p in PATCHES) or not SOURCE.is_dir():
         return f"no pinned source at {NATIVE} (an installed package, not a source tree)"
     if sys.platform != "linux":
         return f"platform {sys.platform} (only linux64 is built)"
@@ -64,10 +65,11 @@ def _compile(dest: Path, include: Path) -> None:
     with tempfile.TemporaryDirectory(prefix="pythonfmu_export_") as tmp:
         work = Path(tmp) / "src"
         shutil.copytree(SOURCE, work)
-        patched = subprocess.run(["patch", "-p1", "--forward", "--quiet", "-i", str(PATCH)],
-                                 cwd=work, capture_output=True, text=True)
-        if patched.returncode:
-            raise RuntimeError(f"{PATCH.name} does not apply: {patched.stdout}{patched.stderr}")
+        for patch in PATCHES:
+            patched = subprocess.run(["patch", "-p1", "--forward", "--quiet", "-i", str(patch)],
+                                     cwd=work, capture_output=True, text=True)
+            if patched.returncode:
+                raise RuntimeError(f"{patch.name} does not apply: {patched.stdout}{patched.stderr}")
         out = Path(tmp) / LIBRARY
         cmd = ["g++", *FLAGS, "-I", str(work / "src"), "-I", str(include), "-o", str(out),
                *(str(work / s) for s in SOURCES)]

@@ -80,6 +80,7 @@ def test_flags_are_boolean_and_counts_integer_in_the_built_fmus(every_block, blo
         names = {n: "output" for n in (*FLAGS, *COUNTS, "phase")}
         names.update({f"{n}_{end}_{side}": "input" for side, end in (("left", "L"), ("right", "R"))
                       for n in ("estimated", "ready", "count", "n_est")})
+        names["recover"] = "output"  # the vehicle's recovery flag
     else:  # a link carries every field in and holds it out
         names = {n: "input" for n in (*FLAGS, *COUNTS, "phase")}
         names.update({f"{n}_held": "output" for n in (*FLAGS, *COUNTS, "phase")})
@@ -88,7 +89,7 @@ def test_flags_are_boolean_and_counts_integer_in_the_built_fmus(every_block, blo
         got_causality, variability, element = variables[name]
         assert (got_causality, variability) == (causality, "discrete"), name
         base = name.removesuffix("_held").removesuffix("_left").removesuffix("_right")
-        if base in FLAGS:
+        if base in FLAGS or base == "recover":
             assert element.tag == "Boolean", name
             assert element.get("start") in (None, "false"), name
         elif base == "phase":  # the phase code: -1 failed, 0 estimate, ..., 4 done
@@ -108,3 +109,12 @@ def test_fmpy_validate_passes_for_every_block(every_block):
 
     for block, path in every_block.items():
         assert validate_fmu(str(path)) == [], block
+
+
+@pytest.mark.parametrize("block", ["drifter", "quadratic_drifter"])
+def test_vehicles_take_recover_as_a_boolean_input(every_block, block):
+    """The controller's recovery flag arrives at each vehicle as what it is: an FMI Boolean
+    (a Real there could not be connected to the controller's Boolean in SSP or fmpy)."""
+    causality, variability, element = scalar_variables(every_block[block])["recover"]
+    assert (causality, variability, element.tag) == ("input", "discrete", "Boolean")
+    assert element.get("start") in (None, "false")
