@@ -5,7 +5,7 @@ from this tree, in alternating fresh processes (same-named modules of two builds
 process).  Process CPU time per FMU step, median of the repeats; the ratio after / before is
 measured in this one run.
 
-    python benchmarks/floor_before_after.py [--baseline 767d95a] [--repeats 5] [--no-write]
+    python benchmarks/floor_before_after.py [--baseline 767d95a] [--repeats 9] [--no-write]
 
 ``make bench`` runs it and writes ``floor_before_after`` into benchmarks/results.json.
 """
@@ -51,7 +51,7 @@ def build_baseline(rev: str, tmp: Path) -> Path:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--baseline", default=BASELINE)
-    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--repeats", type=int, default=9)  # the machine is noisy: 9 pairs
     p.add_argument("--no-write", action="store_true", help="print only, keep results.json")
     p.add_argument("--worker", type=Path, help=argparse.SUPPRESS)
     args = p.parse_args()
