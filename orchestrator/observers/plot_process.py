@@ -172,5 +172,17 @@ def main() -> int:
     return 0
 
 
+def _exit_now(code: int) -> None:
+    """Leave without the interpreter's finalisation: every figure is written and closed, and
+    tearing down matplotlib's and numpy's modules costs ~0.2 s that the parent, waiting for this
+    process to end, would pay after every run."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    _exit_now(main())
