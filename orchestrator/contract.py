@@ -83,20 +83,16 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
         *(v for side in signals.SIDES for v in _signals(
             _SIDE, "input", rename=lambda n, side=side: signals.neighbour_input(n, side),
             prefix=f"{side} neighbour's ")),
+        # a link's (or range sensor's) send time and range: what the relative laws read
         *(v for side in signals.SIDES for v in _signals(
             signals.MESSAGE, "input", required=False,
             rename=lambda n, side=side: signals.neighbour_input(n, side),
-            prefix=f"optional (over a link): {side} neighbour's ")),
+            prefix=f"optional (over a link; the relative laws read them): {side} neighbour's ")),
         *_signals(signals.FLOW[:1], "input", required=False, prefix="of fz's flow sample: "),
         *_signals(signals.SAMPLE, "input", required=False, prefix=_STAMP_NOTE + "of fx, fz: "),
         *_signals(signals.GRADIENT[3:], "input", required=False,
                   prefix="optional: of fz's flow sample (a stale fz is brought to the controller's "
                          "own instant with it): "),
-        # a link's (or range sensor's) send time and range: what the relative laws read
-        *(v for side in signals.SIDES for v in _signals(
-            signals.MESSAGE, "input", required=False,
-            rename=lambda n, side=side: signals.neighbour_input(n, side),
-            prefix=f"{side} neighbour's link: ")),
         *_signals(signals.CONTROL[:1], "output"),
         *_signals(signals.CONTROL[1:], "output", required=False),
         *_signals((signals.RECOVER,), "output", required=False, prefix="optional: "),
