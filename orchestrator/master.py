@@ -302,8 +302,8 @@ class Master:
             for inst, vs in phase.calls:
                 vs = tuple(v for v in vs if present(inst, v)
                            and (phase.kind != "get" or (inst, v) in read)
-                           and (phase.kind != "set" or kind(inst, v) == "Real"
-                                or (inst, v) in feeds))  # unfed Integers keep their start
+                           # an input whose source the blocks lack keeps its start value
+                           and (phase.kind != "set" or (inst, v) in feeds))
                 groups = {t: tuple(v for v in vs if kind(inst, v) == t)
                           for t in ("Real", "Integer", "Boolean")}
                 if (phase.kind == "get" and (groups["Integer"] or groups["Boolean"])

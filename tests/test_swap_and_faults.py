@@ -103,3 +103,26 @@ def test_an_instance_is_never_called_after_error_or_fatal(tmp_path, fmus, foreig
     ours = ctypes.c_void_p(failed.slave.component).value
     assert [n for n, comp in calls if ctypes.c_void_p(comp).value == ours] == []
     assert all(not live.alive for live in master.instances.values())
+
+
+def test_inputs_whose_source_lacks_the_output_keep_their_start_value(tmp_path, fmus, foreign_fmus):
+    """The C probe has no flow gradient and no sample stamps: their connections vanish and the
+    vehicle's and controller's inputs keep the start values the FMUs declare (a stamp of -1e300
+    says "no stamp"; the master must not overwrite it with 0, i.e. "sampled at t = 0 at x = 0")."""
+    from fmpy import read_model_description
+
+    m = mission_with_ocean(tmp_path, foreign_fmus["wave_probe"],
+                           overrides=["simulation.stop_time=2"])
+    master = Master(system.build(m), cosim.blocks_for(m, fmus))
+    try:
+        master.setup(0.0, 2.0)
+        master.run(m.simulation.step, 5, 1, lambda t, values: None)
+        for name, block in (("vehicle0", "drifter"), ("ctrl0", "controller")):
+            live = master.instances[name]
+            declared = {v.name: v for v in read_model_description(str(fmus[block])).modelVariables}
+            for var in ("t_sample", "x_sample", "z_sample"):
+                (value,) = live.slave.getReal([declared[var].valueReference])
+                assert value == float(declared[var].start) == -1e300, (name, var, value)
+                assert master.slot_of(name, var) is None, (name, var)  # never set
+    finally:
+        master.close()
