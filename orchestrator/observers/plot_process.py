@@ -1,8 +1,8 @@
 """The command line's plots, drawn in a child process so they overlap the run.
 
 The child starts with the run: it imports matplotlib and draws flowfield.png (which needs only the
-mission) while the parent steps the FMUs, then waits for the run's Results (pickled over its
-stdin) and draws trajectories.png, timeseries.png (and mission.gif), half of them in a fork of
+mission) and the record figures' frames (axes, labels, ticks) while the parent steps the FMUs,
+then waits for the run's Results (pickled over its stdin) and draws trajectories.png, timeseries.png (and mission.gif), half of them in a fork of
 itself when there is a second core.  The parent writes the summary meanwhile and waits for the
 child before it reports, so every file exists when the command returns; the run's wall clock
 pays only the slower half of the last figures' drawing.
@@ -74,12 +74,15 @@ def draw(message: tuple, results=None, split: bool = False) -> None:
     from . import plots
 
     plots.save(plots.flowfield(mission), out / "flowfield.png")
+    frames = {}
     if results is None:
         _warm_up(plots, mission)
+        frames = _frames(plots, mission)
         results = _receive()
         if results is None:
             return
-    jobs = [lambda name=name, figure=figure: plots.save(figure(results), out / f"{name}.png")
+    jobs = [lambda name=name, figure=figure: plots.save(figure(results, frames.get(name)),
+                                                        out / f"{name}.png")
             for name, figure in plots.FIGURES.items()]
     if animate:
         from .animation import animate as write_gif
@@ -146,6 +149,17 @@ def _warm_up(plots, mission) -> None:
                    track=PhaseTracker(n))
     for figure in plots.FIGURES.values():
         figure(fake).savefig(io.BytesIO(), format="rgba", dpi=plots.DPI)
+
+
+def _frames(plots, mission) -> dict:
+    """The record figures' frames (figure, axes, labels: plots.FRAMES), built and drawn once
+    while the run steps, so that the ticks and labels exist when the records arrive."""
+    import io
+
+    frames = {name: frame(mission) for name, frame in plots.FRAMES.items()}
+    for fig, _ in frames.values():
+        fig.savefig(io.BytesIO(), format="rgba", dpi=plots.DPI)
+    return frames
 
 
 def _receive():

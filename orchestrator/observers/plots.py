@@ -95,14 +95,25 @@ def phase_bands(ax, spans, label: bool = True) -> list:
     return artists
 
 
-def trajectories(results: Results):
-    """The drifters' paths in the (x, z) plane: start, end, meeting point, the estimation part."""
+def trajectories_frame(mission):
+    """What trajectories() draws before any record: the figure, its axes, labels and limits
+    (built ahead, while a run steps, the figure costs less once the records arrive)."""
+    fig = _figure(8.6, 4.6)
+    ax = fig.add_axes((0.09, 0.12, 0.66, 0.76))
+    ax.set_ylim(-mission.wave.H, 0)
+    ax.set_xlabel("x [m] (wave propagation)")
+    ax.set_ylabel("z [m] (surface 0)")
+    return fig, ax
+
+
+def trajectories(results: Results, frame=None):
+    """The drifters' paths in the (x, z) plane: start, end, meeting point, the estimation part.
+    ``frame``: trajectories_frame(results.mission), built ahead (or None: built here)."""
     from matplotlib.lines import Line2D
 
     m = results.mission
     n = len(m.drifters)
-    fig = _figure(8.6, 4.6)
-    ax = fig.add_axes((0.09, 0.12, 0.66, 0.76))
+    fig, ax = frame or trajectories_frame(m)
     x, z, phase = results["x"], results["z"], results["phase"]
     keep = _thin(len(x))
     colors = _colors(n)
@@ -118,9 +129,7 @@ def trajectories(results: Results):
     meeting = results.track.meeting if results.track else None
     if meeting is not None:
         ax.plot(meeting["x"], meeting["z"], "*", color="k", mfc="gold", ms=13, zorder=5)
-    ax.set_ylim(-m.wave.H, 0)
-    ax.set_xlabel("x [m] (wave propagation)")
-    ax.set_ylabel("z [m] (surface 0)")
+    ax.set_ylim(-m.wave.H, 0)  # again: the lines above autoscale the limits
     ax.set_title(title(results, f"drifter paths, {m.drifter.model} model"), fontsize=10)
     handles, _ = ax.get_legend_handles_labels()
     keys = [Line2D([], [], marker="o", ls="", mfc="none", mec="k", label="start"),
@@ -137,17 +146,36 @@ def trajectories(results: Results):
     return fig
 
 
-def timeseries(results: Results):
-    """x, z and the spread against time, on bands that show the mission's phases."""
-    m = results.mission
-    n = len(m.drifters)
-    t = results.times
-    keep = _thin(len(t))
+def timeseries_frame(mission):
+    """What timeseries() draws before any record: the figure, its three axes, their labels,
+    limits and tick formats (built ahead, as trajectories_frame)."""
+    from matplotlib.ticker import LogFormatter, NullLocator
+
     fig = _figure(9.0, 7.4)
     axes = [fig.add_axes((0.095, 0.08 + k * 0.29, 0.66, 0.25)) for k in (2, 1, 0)]
     for ax in axes[:2]:
         ax.sharex(axes[2])
         ax.tick_params(labelbottom=False)
+    axes[0].set_ylabel("x [m]")
+    axes[1].set_ylabel("z [m]")
+    axes[1].set_ylim(-mission.wave.H, 0)
+    axes[2].set_yscale("log")
+    # plain "0.01" labels and no minor ticks: mathtext's $10^{-2}$ parser costs ~0.5 s a figure
+    axes[2].yaxis.set_major_formatter(LogFormatter(labelOnlyBase=True))
+    axes[2].yaxis.set_minor_locator(NullLocator())
+    axes[2].set_ylabel("spread max - min x [m]")
+    axes[2].set_xlabel("t [s]")
+    return fig, axes
+
+
+def timeseries(results: Results, frame=None):
+    """x, z and the spread against time, on bands that show the mission's phases.
+    ``frame``: timeseries_frame(results.mission), built ahead (or None: built here)."""
+    m = results.mission
+    n = len(m.drifters)
+    t = results.times
+    keep = _thin(len(t))
+    fig, axes = frame or timeseries_frame(m)
     spans = phase_spans(results)
     for k, ax in enumerate(axes):
         phase_bands(ax, spans, label=k == 0)
@@ -155,21 +183,12 @@ def timeseries(results: Results):
         axes[0].plot(t[keep], results["x"][keep, i], color=c, lw=1.0,
                      label=f"drifter {i}" if n <= 10 else None)
         axes[1].plot(t[keep], results["z"][keep, i], color=c, lw=1.0)
-    axes[0].set_ylabel("x [m]")
-    axes[1].set_ylabel("z [m]")
     axes[1].set_ylim(-m.wave.H, 0)
     axes[1].axhline(-m.wave.H / 2, color="0.5", lw=0.8, ls="--", label="mid-depth")
     spread = np.maximum(results.spread, 1e-12)
-    axes[2].semilogy(t[keep], spread[keep], color="k", lw=1.0, label="spread")
+    axes[2].plot(t[keep], spread[keep], color="k", lw=1.0, label="spread")
     axes[2].axhline(m.simulation.tolerance, color="tab:red", lw=0.8, ls="--",
                     label=f"tolerance {m.simulation.tolerance:g} m")
-    from matplotlib.ticker import LogFormatter, NullLocator
-
-    # plain "0.01" labels and no minor ticks: mathtext's $10^{-2}$ parser costs ~0.5 s a figure
-    axes[2].yaxis.set_major_formatter(LogFormatter(labelOnlyBase=True))
-    axes[2].yaxis.set_minor_locator(NullLocator())
-    axes[2].set_ylabel("spread max - min x [m]")
-    axes[2].set_xlabel("t [s]")
     if len(t):
         axes[2].set_xlim(t[0], t[-1])
     fig.suptitle(title(results, "positions and spread over time"), fontsize=10, y=0.985)
@@ -238,6 +257,7 @@ def flowfield(mission, t: float = 0.0):
 
 
 FIGURES = {"trajectories": trajectories, "timeseries": timeseries}  #: need the run's records
+FRAMES = {"trajectories": trajectories_frame, "timeseries": timeseries_frame}  #: from the mission
 
 
 def all_plots(results: Results, out: Path) -> list[Path]:
