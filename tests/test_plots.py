@@ -203,3 +203,26 @@ def test_the_plot_process_splits_the_figures_over_two_processes_and_reports_a_fa
     assert "ValueError: no such colormap" in capfd.readouterr().err
     plot_process._run([job(0), job(1)], split=False)  # unsplit: all here
     assert (tmp_path / "job1").read_text() == str(os.getpid())
+
+
+def test_figures_drawn_into_frames_built_ahead_are_the_same_pixels(whole_mission):
+    """The plot process builds each record figure's frame (axes, labels, limits, tick formats)
+    from the mission alone and draws it once, empty, while the run steps; the figure filled in
+    later must be pixel for pixel the figure built in one go (a pre-draw that froze an autoscaled
+    limit or kept stale ticks would differ), and the spread axis keeps its log scale without
+    minor ticks (filling it must not reset the scale's plain tick format)."""
+    import io
+
+    from orchestrator.observers import plot_process
+
+    def pixels(fig):
+        buf = io.BytesIO()
+        fig.savefig(buf, format="rgba", dpi=plots.DPI)
+        return fig.canvas.get_width_height(), buf.getvalue()
+
+    frames = plot_process._frames(plots, whole_mission.mission)  # drawn once, empty
+    for name, figure in plots.FIGURES.items():
+        fresh, filled = pixels(figure(whole_mission)), pixels(figure(whole_mission, frames[name]))
+        assert fresh == filled, name
+    ax = frames["timeseries"][1][2]
+    assert ax.get_yscale() == "log" and len(ax.yaxis.get_minor_locator().tick_values(0.1, 10)) == 0
