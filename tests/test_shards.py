@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from orchestrator import cosim, mission, shards, transport
 from orchestrator import system as system_mod
@@ -165,6 +165,61 @@ def test_a_fault_in_one_shard_stops_them_all_with_the_records_of_one_process(
     # the shards far from the fault step on until they hear of it: more doSteps, same records
     assert_same_run(one, many, same_steps=False)
     assert many.fmu_steps >= one.fmu_steps
+    no_shard_processes_left()
+
+
+#: calls a fault may hit: (role, FMI call), at every phase the schedule makes it
+FAULT_CALLS = [("ctrl", "fmi2SetReal"), ("ctrl", "fmi2GetReal"), ("ctrl", "doStep"),
+               ("vehicle", "fmi2SetReal"), ("vehicle", "fmi2GetReal"), ("vehicle", "doStep"),
+               ("ocean", "fmi2SetReal"), ("ocean", "fmi2GetReal"), ("ocean", "doStep")]
+
+
+def inject_faults(patch, m, faults) -> None:
+    """Each (line position, (role, call), t) of ``faults``: that call returns fmi2Error at t, in
+    whichever process holds the instance (forked shards inherit the patched set-up)."""
+    from orchestrator.master import Master
+
+    at = {}
+    for position, (role, call), t in faults:
+        name = dict(zip(("ocean", "vehicle", "ctrl"), system_mod.names(m.order[position])))[role]
+        at.setdefault((name, call), []).append(t)
+    setup = Master.setup
+
+    def faulty_setup(self, start, stop):
+        setup(self, start, stop)
+        for (name, call), times in at.items():
+            if name in self.instances:
+                self.manipulate(name, call, lambda real, t, times=times:
+                                3 if any(abs(t - x) < 1e-9 for x in times) else real())
+
+    patch.setattr(Master, "setup", faulty_setup)
+
+
+@settings(max_examples=10, deadline=None)
+# the orders one process would meet them in: across shards in one phase, in two phases, and in
+# two phases of neighbouring shards with the later position first
+@example(faults=[(0, ("ctrl", "fmi2SetReal"), 1.0), (7, ("ctrl", "fmi2SetReal"), 1.0)],
+         processes=2)
+@example(faults=[(6, ("vehicle", "fmi2GetReal"), 1.0), (1, ("ctrl", "doStep"), 1.0)],
+         processes=3)
+@example(faults=[(4, ("ocean", "fmi2GetReal"), 1.5), (3, ("vehicle", "fmi2SetReal"), 1.5),
+                 (5, ("ctrl", "fmi2GetReal"), 1.0)], processes=2)
+@given(faults=st.lists(st.tuples(st.integers(0, N - 1), st.sampled_from(FAULT_CALLS),
+                                 st.sampled_from([1.0, 1.5])),
+                       min_size=2, max_size=4, unique_by=lambda f: (f[0], f[1])),
+       processes=st.sampled_from([2, 3]))
+def test_simultaneous_faults_in_several_shards_are_reported_as_by_one_process(fmus, faults,
+                                                                             processes):
+    """Faults in several instances at one step (or two): the one process meets the first in its
+    call order; the shards, each stopping at its own first, must name the same one (rank 0
+    orders them by step, phase and line position) and keep the same records."""
+    m = estimating(8)
+    with pytest.MonkeyPatch.context() as patch:
+        inject_faults(patch, m, faults)
+        one = cosim.simulate(m, fmus)
+        many = cosim.simulate(m, fmus, processes=processes)
+    assert one.error and "returned fmi2Error" in one.error
+    assert_same_run(one, many, same_steps=False)
     no_shard_processes_left()
 
 
