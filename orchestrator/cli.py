@@ -635,11 +635,24 @@ def _version() -> str:
     return f"drifters {__version__}"
 
 
+class _VersionAction(argparse.Action):
+    """``--version``, looked up only when asked for (importlib.metadata costs every other
+    command ~45 ms of imports)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help="show the version and exit"):
+        super().__init__(option_strings, dest, nargs=0, default=default, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(_version())  # on stdout, as argparse's own "version" action
+        parser.exit()
+
+
 def parser() -> argparse.ArgumentParser:
     p = _Parser(prog="drifters", description=__doc__.splitlines()[0])
     p.add_argument("--debug", action="store_true",
                    help="print the Python traceback of an error (anywhere on the line)")
-    p.add_argument("--version", action="version", version=_version())
+    p.add_argument("--version", action=_VersionAction)
 
     def verbosity(sp, default):  # -v / -q before or after the command
         sp.add_argument("-v", "--verbose", action="count", default=default,

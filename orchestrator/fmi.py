@@ -21,7 +21,7 @@ import logging
 import os
 import sys
 from pathlib import Path
-from importlib import metadata
+import importlib
 
 log = logging.getLogger(__name__)
 
@@ -42,12 +42,14 @@ def _version(text: str) -> tuple[int, ...]:
 @functools.lru_cache(maxsize=None)
 def check_versions() -> dict[str, str]:
     """Installed versions of the packages whose internals are used; a warning (logging) for one
-    outside ``SUPPORTED`` (pip's pins normally prevent that)."""
+    outside ``SUPPORTED`` (pip's pins normally prevent that).  Read from the packages' own
+    ``__version__``: both are imported by every run anyway (fmpy here, pythonfmu by the slaves),
+    while ``importlib.metadata`` would add ~45 ms of imports to each."""
     found = {}
     for package, (low, high) in SUPPORTED.items():
         try:
-            found[package] = metadata.version(package)
-        except metadata.PackageNotFoundError:
+            found[package] = str(importlib.import_module(package).__version__)
+        except (ImportError, AttributeError):
             continue
         v = _version(found[package])
         if not low <= v < high:

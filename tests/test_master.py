@@ -92,3 +92,25 @@ def test_many_instances_of_one_fmu(fmus):
     assert [t for t, _ in got] == [0.0, 1.0]
     assert set(got[-1][1]) == set(RECORDED) and got[-1][1]["x"].shape == (40,)
     assert master.steps_done == 3 * 40 * 10
+
+
+def test_the_versions_checked_are_the_installed_ones_and_one_outside_is_a_warning(monkeypatch,
+                                                                                  caplog):
+    from importlib import metadata
+
+    from orchestrator import fmi
+
+    fmi.check_versions.cache_clear()
+    found = fmi.check_versions()
+    assert found == {p: metadata.version(p) for p in fmi.SUPPORTED}
+    assert not [r for r in caplog.records if "outside the versions" in r.message]
+    monkeypatch.setitem(fmi.SUPPORTED, "fmpy", ((9, 0), (10, 0)))
+    fmi.check_versions.cache_clear()
+    try:
+        with caplog.at_level("WARNING", logger="orchestrator.fmi"):
+            fmi.check_versions()
+    finally:
+        fmi.check_versions.cache_clear()
+    assert [r.message for r in caplog.records] == [
+        f"fmpy {found['fmpy']} is outside the versions this master was written for "
+        f"(>= 9.0, < 10.0)"]
