@@ -423,6 +423,11 @@ def cmd_run(args) -> int:
     if not 1 <= args.processes <= len(mission.drifters) or (args.mpi and args.processes > 1):
         return _fail(f"--processes: must be 1 to {len(mission.drifters)} (the mission's drifters)"
                      f" and not given with --mpi, got {args.processes}")
+    cpus = _usable_cpus()
+    if args.processes > cpus:
+        log.warning(f"--processes {args.processes} on {cpus} usable CPU(s): the shards step in "
+                    f"lockstep, so more processes than CPUs make the run slower, not faster "
+                    f"(docs/performance.md); running anyway")
     if transport is not None and not 1 <= transport.size <= len(mission.drifters):
         return _fail(f"--mpi: {transport.size} ranks for {len(mission.drifters)} drifters")
     if transport is not None:
@@ -627,6 +632,14 @@ def cmd_guide(args) -> int:
     except KeyError:
         return _fail(f"guide {args.topic!r}: no such guide (known: {', '.join(guide.topics())})")
     return 0
+
+
+def _usable_cpus() -> int:
+    """The CPUs this process may run on (its affinity mask: a container's or taskset's share)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not Linux
+        return os.cpu_count() or 1
 
 
 def _version() -> str:

@@ -298,6 +298,27 @@ def test_a_bad_process_count_is_one_line(tmp_path, value):
     assert "--processes" in res.stderr
 
 
+@pytest.mark.skipif(shutil.which("taskset") is None, reason="needs taskset (util-linux)")
+def test_more_processes_than_usable_cpus_is_a_warning_and_the_same_run(tmp_path, fmus):
+    """On one CPU (taskset), 2 shards still give the same files, with one warning line saying
+    the lockstep makes them slower; on the CPUs the machine has, no warning."""
+    path = write_mission(tmp_path / "m.toml", surfacing())
+    fmu_dir = pathlib.Path(fmus["drifter"]).parent
+    one_cpu = subprocess.run(["taskset", "-c", "0", sys.executable, "-m", "orchestrator.cli",
+                              "run", path, "--out", tmp_path / "one", "--fmu-dir", fmu_dir,
+                              "--processes", "2", "--no-plots"],
+                             capture_output=True, text=True, cwd=ROOT)
+    assert one_cpu.returncode == 0, one_cpu.stderr
+    warnings = [line for line in one_cpu.stderr.splitlines() if "warning" in line]
+    assert len(warnings) == 1 and "--processes 2 on 1 usable CPU(s)" in warnings[0]
+    usable = len(os.sched_getaffinity(0))
+    res = drifters("run", path, "--out", tmp_path / "all", "--fmu-dir", fmu_dir, "--processes",
+                   min(2, usable), "--no-plots")
+    assert res.returncode == 0 and "usable CPU" not in res.stderr
+    assert (tmp_path / "one" / "trajectories.csv").read_bytes() == \
+        (tmp_path / "all" / "trajectories.csv").read_bytes()
+
+
 def test_ctrl_c_stops_every_shard_and_keeps_the_records(tmp_path, fmus):
     path = write_mission(tmp_path / "long.toml", estimating(20000))
     out = tmp_path / "out"
