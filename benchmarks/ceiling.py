@@ -7,6 +7,9 @@
   processes swapping 16 bytes over a socket pair after every step, as shards do.  On a machine
   whose two vCPUs change speed independently (shared hosts, steal time), the lockstep pays the
   slower one at every step: ``shard_speedup.py`` runs it interleaved with its own repeats.
+
+Both alternate 1-process and 2-process pieces (10 blocks of 15 steps): the vCPUs' speed moves
+over seconds, and one long piece of each would measure the moment as much as the machine.
 """
 from __future__ import annotations
 
@@ -27,46 +30,73 @@ def _chunk(n: int = WORK) -> int:
     return s
 
 
+def _swap(sock, buf) -> None:
+    sock.sendall(buf)
+    view = memoryview(buf)
+    while view:
+        view = view[sock.recv_into(view):]
+
+
 def _lockstep(sock, steps: int) -> None:
     buf = bytearray(16)
     for _ in range(steps):
         _chunk()
-        sock.sendall(buf)
-        view = memoryview(buf)
-        while view:
-            view = view[sock.recv_into(view):]
+        _swap(sock, buf)
 
 
-def _free(_) -> int:
-    return _chunk(WORK * STEPS)
+def _child(sock, blocks: int, steps: int) -> None:
+    go = bytearray(1)
+    for _ in range(blocks):
+        sock.recv_into(go)  # the parent's serial block is over: one lockstep block
+        _lockstep(sock, steps)
 
 
-def free(steps: int = STEPS) -> float:
-    """Two loops in 1 process / in 2 processes at once (wall ratio)."""
-    t = time.perf_counter()
-    _chunk(WORK * steps)
-    _chunk(WORK * steps)
-    one = time.perf_counter() - t
-    with mp.get_context("fork").Pool(2) as pool:
+def _free_child(sock, blocks: int, steps: int) -> None:
+    go = bytearray(1)
+    for _ in range(blocks):
+        sock.recv_into(go)
+        _chunk(WORK * steps)
+        sock.sendall(b"d")
+
+
+def free(steps: int = STEPS, blocks: int = 10) -> float:
+    """Two loops in 1 process / in 2 processes at once (wall ratio), in alternating blocks."""
+    a, b = socket.socketpair()
+    child = mp.get_context("fork").Process(target=_free_child, args=(b, blocks, steps // blocks))
+    child.start()
+    one = two = 0.0
+    done = bytearray(1)
+    for _ in range(blocks):
         t = time.perf_counter()
-        pool.map(_free, [0, 1])
-        two = time.perf_counter() - t
+        _chunk(2 * WORK * (steps // blocks))
+        one += time.perf_counter() - t
+        t = time.perf_counter()
+        a.sendall(b"g")
+        _chunk(WORK * (steps // blocks))
+        a.recv_into(done)
+        two += time.perf_counter() - t
+    child.join()
+    a.close(), b.close()
     return one / two
 
 
-def lockstep(steps: int = STEPS) -> float:
-    """``2 * steps`` steps of work in 1 process / ``steps`` in each of 2 swapping every step."""
-    t = time.perf_counter()
-    for _ in range(2 * steps):
-        _chunk()
-    one = time.perf_counter() - t
+def lockstep(steps: int = STEPS, blocks: int = 10) -> float:
+    """``2 * steps`` steps of work in 1 process / ``steps`` in each of 2 swapping every step,
+    in ``blocks`` alternating pieces (the vCPUs' speed moves over seconds: both sides see it)."""
     a, b = socket.socketpair()
-    child = mp.get_context("fork").Process(target=_lockstep, args=(b, steps))
-    t = time.perf_counter()
+    child = mp.get_context("fork").Process(target=_child, args=(b, blocks, steps // blocks))
     child.start()
-    _lockstep(a, steps)
+    one = two = 0.0
+    for _ in range(blocks):
+        t = time.perf_counter()
+        for _ in range(2 * (steps // blocks)):
+            _chunk()
+        one += time.perf_counter() - t
+        t = time.perf_counter()
+        a.sendall(b"g")
+        _lockstep(a, steps // blocks)
+        two += time.perf_counter() - t
     child.join()
-    two = time.perf_counter() - t
     a.close(), b.close()
     return one / two
 
