@@ -273,11 +273,19 @@ class Master:
         slots: dict[tuple[str, str], int] = {}  # Reals: index into buffer
         islots: dict[tuple[str, str], int] = {}  # Integers, Booleans: index into ibuffer
 
+        images = {name: self._image_of(name) for name in
+                  (*self.instances, *self.system.external)}
+        kinds: dict[tuple[str, str], str] = {}  # (role, variable) -> type family, met once
+
         def kind(instance: str, var: str) -> str:
             """FMI 2.0 C type family: "Real", or "Integer"/"Boolean" (C int; Enumeration is an
             Integer)."""
-            found = self._image_of(instance).variables[var].type
-            return "Integer" if found == "Enumeration" else found
+            image = images[instance]
+            known = kinds.get((image.role, var))
+            if known is None:
+                found = image.variables[var].type
+                known = kinds[(image.role, var)] = "Integer" if found == "Enumeration" else found
+            return known
 
         def slot(instance: str, var: str) -> int:
             table = slots if kind(instance, var) == "Real" else islots
@@ -382,6 +390,8 @@ class Master:
         no_set_prior = ctypes.c_int(1)  # fmi2True: we never roll back
         entries, who, dst, src = [], [], [], []
         typed, typed_who, tsrc, tdst, starts, guards = [], [], [], [], [], []
+        revision_slot = {inst: i for inst, kind_, names, slots_ in calls if kind_ == "Real"
+                         for v, i in zip(names, slots_) if v == signals.DISCRETE_REVISION.name}
         for inst_name, t, var_names, idx in calls:
             live = self.instances[inst_name]
             if kind == "step":
@@ -402,10 +412,7 @@ class Master:
                     tdst += idx
                     tsrc += [islots[feeds[(inst_name, v)]] for v in var_names]
                 else:  # guarded by the revision read with this instance's Reals, if it has one
-                    guards.append(next((i for inst, kind_, names, slots_ in calls
-                                        if inst == inst_name and kind_ == "Real"
-                                        for v, i in zip(names, slots_)
-                                        if v == signals.DISCRETE_REVISION.name), -1))
+                    guards.append(revision_slot.get(inst_name, -1))
                 ptr = ctypes.cast(ibase + 4 * first, ctypes.POINTER(ctypes.c_int))
                 typed.append((fn, (live.component, vrs, ctypes.c_size_t(len(var_names)), ptr)))
                 typed_who.append((live, name))
