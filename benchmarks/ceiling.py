@@ -38,67 +38,56 @@ def _swap(sock, buf) -> None:
 
 
 def _lockstep(sock, steps: int) -> None:
+    """One side's piece of a lockstep: a swap after every step."""
     buf = bytearray(16)
     for _ in range(steps):
         _chunk()
         _swap(sock, buf)
 
 
-def _child(sock, blocks: int, steps: int) -> None:
+def _free(sock, steps: int) -> None:
+    """One side's piece running free: the same work, one swap at its end."""
+    _chunk(WORK * steps)
+    _swap(sock, bytearray(1))
+
+
+def _child(piece, sock, blocks: int, steps: int) -> None:
     go = bytearray(1)
     for _ in range(blocks):
-        sock.recv_into(go)  # the parent's serial block is over: one lockstep block
-        _lockstep(sock, steps)
+        sock.recv_into(go)  # the parent's serial block is over: our half of a 2-process one
+        piece(sock, steps)
 
 
-def _free_child(sock, blocks: int, steps: int) -> None:
-    go = bytearray(1)
-    for _ in range(blocks):
-        sock.recv_into(go)
-        _chunk(WORK * steps)
-        sock.sendall(b"d")
-
-
-def free(steps: int = STEPS, blocks: int = 10) -> float:
-    """Two loops in 1 process / in 2 processes at once (wall ratio), in alternating blocks."""
+def _ratio(piece, steps: int, blocks: int) -> float:
+    """``2 * steps`` steps of work in 1 process / ``steps`` in each of 2 doing ``piece``, in
+    ``blocks`` alternating pieces (the vCPUs' speed moves over seconds: both sides see it)."""
     a, b = socket.socketpair()
-    child = mp.get_context("fork").Process(target=_free_child, args=(b, blocks, steps // blocks))
-    child.start()
-    one = two = 0.0
-    done = bytearray(1)
-    for _ in range(blocks):
-        t = time.perf_counter()
-        _chunk(2 * WORK * (steps // blocks))
-        one += time.perf_counter() - t
-        t = time.perf_counter()
-        a.sendall(b"g")
-        _chunk(WORK * (steps // blocks))
-        a.recv_into(done)
-        two += time.perf_counter() - t
-    child.join()
-    a.close(), b.close()
-    return one / two
-
-
-def lockstep(steps: int = STEPS, blocks: int = 10) -> float:
-    """``2 * steps`` steps of work in 1 process / ``steps`` in each of 2 swapping every step,
-    in ``blocks`` alternating pieces (the vCPUs' speed moves over seconds: both sides see it)."""
-    a, b = socket.socketpair()
-    child = mp.get_context("fork").Process(target=_child, args=(b, blocks, steps // blocks))
+    per = steps // blocks
+    child = mp.get_context("fork").Process(target=_child, args=(piece, b, blocks, per))
     child.start()
     one = two = 0.0
     for _ in range(blocks):
         t = time.perf_counter()
-        for _ in range(2 * (steps // blocks)):
+        for _ in range(2 * per):
             _chunk()
         one += time.perf_counter() - t
         t = time.perf_counter()
         a.sendall(b"g")
-        _lockstep(a, steps // blocks)
+        piece(a, per)
         two += time.perf_counter() - t
     child.join()
     a.close(), b.close()
     return one / two
+
+
+def free(steps: int = STEPS, blocks: int = 10) -> float:
+    """Two loops in 1 process / in 2 processes at once (wall ratio)."""
+    return _ratio(_free, steps, blocks)
+
+
+def lockstep(steps: int = STEPS, blocks: int = 10) -> float:
+    """The same, the two processes swapping 16 bytes after every step."""
+    return _ratio(_lockstep, steps, blocks)
 
 
 def main() -> None:

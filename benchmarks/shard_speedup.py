@@ -5,15 +5,15 @@
 
 Each size runs the benchmark fleet (``benchmarks/run.py``'s ``fleet_mission``: x every 20 m, z
 alternating -95 / -5 m, Fig. 2's wave given) for a fixed number of steps, in one process and
-sharded, alternately (1, N, 1, N, ...), so that the load of the shared machine hits both alike;
-the figure is the median of the per-repeat ratios.  Each repeat also measures the machine's
-lockstep ceiling (``ceiling.lockstep``: two plain Python loops swapping a few bytes every ~20 ms
-step, 2 processes / 1) right after the pair, so that the speed-up can be read against what this
-machine gave any lockstep in the same minute (``efficiency`` = speed-up / ceiling).  Timed: the whole ``cosim.simulate`` call
-(processes started, FMUs set up, stepped, records merged, everything closed) and, apart, the
-stepping (``Results.wall_s``).  The sharded records must equal the one-process ones exactly.
-``make bench`` runs it; it writes ``shards`` into ``benchmarks/results.json`` and a line per
-size in ``checks``.  Never run by the tests.
+sharded, alternately (1, N, 1, N, ...), so that the load of the shared machine hits both alike; the
+figure is the median of the per-repeat ratios. Each repeat also measures the machine's lockstep
+ceiling (``ceiling.lockstep``: two plain Python loops swapping a few bytes every ~20 ms step, 2
+processes / 1) right after the pair, so that the speed-up can be read against what this machine
+gave any lockstep in the same minute (``efficiency`` = speed-up / ceiling). Timed: the whole
+``cosim.simulate`` call (processes started, FMUs set up, stepped, records merged, everything
+closed) and, apart, the stepping (``Results.wall_s``). The sharded records must equal the
+one-process ones exactly. ``make bench`` runs it; it writes ``shards`` into
+``benchmarks/results.json`` and a line per size in ``checks``. Never run by the tests.
 """
 from __future__ import annotations
 

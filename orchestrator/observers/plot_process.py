@@ -1,11 +1,11 @@
 """The command line's plots, drawn in a child process so they overlap the run.
 
 The child starts with the run: it imports matplotlib and draws flowfield.png (which needs only the
-mission) and the record figures' frames (axes, labels, ticks) while the parent steps the FMUs,
-then waits for the run's Results (pickled over its stdin) and draws trajectories.png, timeseries.png (and mission.gif), half of them in a fork of
-itself when there is a second core.  The parent writes the summary meanwhile and waits for the
-child before it reports, so every file exists when the command returns; the run's wall clock
-pays only the slower half of the last figures' drawing.
+mission) and the record figures' frames (axes, labels, ticks) while the parent steps the FMUs, then
+waits for the run's Results (pickled over its stdin) and draws trajectories.png, timeseries.png
+(and mission.gif), half of them in a fork of itself when there is a second core. The parent writes
+the summary meanwhile and waits for the child before it reports, so every file exists when the
+command returns; the run's wall clock pays only the slower half of the last figures' drawing.
 
 The child ignores Ctrl-C (the parent decides: it closes the pipe, and a child that gets no Results
 exits without drawing them); it also exits when the parent dies, for the same reason.
