@@ -72,10 +72,16 @@ def _flags(fmi: int) -> tuple[str, ...]:
     return FLAGS + (("-Wl,--version-script=exports.map",) if fmi == 3 else ())
 
 
-def _key(include: Path, fmi: Path, version: int = 2) -> str:
+def _snapshot(fmi: int) -> dict[str, bytes]:
+    """The library's sources as they are now: what is hashed is what gcc compiles (an edit
+    during a build cannot put a binary under another source's key)."""
+    return {path.name: path.read_bytes() for path in sources(fmi)}
+
+
+def _key(snapshot: dict[str, bytes], include: Path, fmi: Path, version: int = 2) -> str:
     digest = hashlib.sha256()
-    for path in sources(version):
-        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    for name, text in snapshot.items():
+        digest.update(name.encode() + b"\0" + text)
     headers = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
     for name in headers + (FMI3_HEADERS if version == 3 else ()):
         digest.update((fmi / name).read_bytes())
@@ -101,12 +107,15 @@ def _missing_tools(include: Path, fmi: Path | None, version: int = 2) -> str | N
     return None
 
 
-def _compile(dest: Path, include: Path, fmi: Path, version: int = 2) -> None:
+def _compile(dest: Path, snapshot: dict[str, bytes], include: Path, fmi: Path,
+             version: int = 2) -> None:
     with tempfile.TemporaryDirectory(prefix=f"drifters_fmi{version}_") as tmp:
         out = Path(tmp) / dest.name
         (Path(tmp) / "exports.map").write_text(VERSION_SCRIPT3)
-        cmd = ["gcc", *_flags(version), "-I", str(NATIVE), "-I", str(fmi), "-I", str(include),
-               "-o", str(out), *(str(NATIVE / s) for s in _c_files(version))]
+        for name, text in snapshot.items():  # gcc reads the hashed bytes, not the tree
+            (Path(tmp) / name).write_bytes(text)
+        cmd = ["gcc", *_flags(version), "-I", tmp, "-I", str(fmi), "-I", str(include),
+               "-o", str(out), *_c_files(version)]
         built = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)
         if built.returncode:
             raise RuntimeError(f"gcc failed on the export library: {built.stderr[-2000:]}")
@@ -128,10 +137,12 @@ def library(cache: Path = CACHE, fmi: int = 2) -> Path | None:
     if missing:
         log.warning("%s: %s", fallback, missing)
         return None
-    dest = Path(cache) / _key(include, headers, fmi) / (LIBRARY if fmi == 2 else LIBRARY3)
+    snapshot = _snapshot(fmi)
+    dest = Path(cache) / _key(snapshot, include, headers, fmi) / (LIBRARY if fmi == 2
+                                                                  else LIBRARY3)
     if not dest.exists():
         try:
-            _compile(dest, include, headers, fmi)
+            _compile(dest, snapshot, include, headers, fmi)
         except (OSError, RuntimeError) as exc:
             log.warning("%s: %s", fallback, str(exc).splitlines()[0])
             return None

@@ -43,6 +43,28 @@ def test_the_library_is_compiled_once_and_cached(fmus):
     assert export_library.library() == first and first.stat().st_mtime_ns == mtime
 
 
+@needs_toolchain
+def test_the_cached_library_is_compiled_from_the_bytes_its_key_hashes(tmp_path, monkeypatch):
+    """A source edited while the build runs must not land under the old source's key: gcc
+    compiles the snapshot that was hashed.  A copy of the sources is edited on disk once the
+    key is taken; the binary still holds the hashed fmi2.c's marker."""
+    native = tmp_path / "native"
+    shutil.copytree(export_library.NATIVE, native)
+    monkeypatch.setattr(export_library, "NATIVE", native)
+    real_compile = export_library._compile
+
+    def compile_after_an_edit(*args):
+        fmi2 = native / "fmi2.c"
+        fmi2.write_bytes(fmi2.read_bytes().replace(export_library.MARKER, b"an edited tree"))
+        return real_compile(*args)
+
+    monkeypatch.setattr(export_library, "_compile", compile_after_an_edit)
+    built = export_library.library(cache=tmp_path / "cache")
+    assert built is not None
+    assert export_library.MARKER in built.read_bytes()
+    assert b"an edited tree" not in built.read_bytes()
+
+
 def test_without_a_compiler_the_build_keeps_the_wheels_binary_with_one_warning(
         monkeypatch, caplog, tmp_path):
     monkeypatch.setattr(export_library.shutil, "which", lambda tool: None)
