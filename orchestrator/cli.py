@@ -164,7 +164,7 @@ def _gain_report(mission) -> dict:
         report["current"] = current_limits.verdict(
             currents.Current.from_parameters(w.H, mission.current.along_x()), w.alpha, w.k,
             w.omega, c.A, mission.plan.estimate, mission.plan.z1, mission.plan.z2,
-            mission.plan.current_aware)
+            mission.plan.current_aware, structure=structure)
     return report
 
 
@@ -201,10 +201,13 @@ def _current_lines(v: dict) -> list[str]:
                      f"check's {e['limit']:g} (at most {e['max_speed_allowed_m_s']:.3g} m/s): "
                      f"{word(e['go'])}")
     lo, hi = f["speeds_at_mid_depth_m_s"]
-    lines.append(f"    surfing: current at mid-depth {lo:.3g} to {hi:.3g} m/s, |1 - U/c| >= "
-                 f"{f['closest_to_c']:.3g} against k alpha (pi/H) A/omega = {f['band']:.3g}: "
-                 f"{word(f['go'])}")
-    lines.append(f"    shear: up to {s['max_shear_1_s']:.3g} 1/s, R = S H^2/(alpha pi^2) = "
+    mode = v["structure"] == "mode"  # a stratified column: the mode's scales (current_limits.py)
+    where = f"the law's centre z = {f['centre_z_m']:.4g} m" if mode else "mid-depth"
+    lines.append(f"    surfing: current at {where} {lo:.3g} to {hi:.3g} m/s, |1 - U/c| >= "
+                 f"{f['closest_to_c']:.3g} against k alpha {'U_ref' if mode else '(pi/H)'} "
+                 f"A/omega = {f['band']:.3g}: {word(f['go'])}")
+    ratio = "S/(alpha U_ref u'(z_c))" if mode else "S H^2/(alpha pi^2)"
+    lines.append(f"    shear: up to {s['max_shear_1_s']:.3g} 1/s, R = {ratio} = "
                  f"{s['R']:.3g} against {s['line']:.3g} (at most "
                  f"{v['max_shear_allowed_1_s']:.3g} 1/s): {word(s['go'])}")
     return lines

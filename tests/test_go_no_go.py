@@ -84,3 +84,52 @@ def test_gains_prints_the_verdict_and_its_json(tmp_path):
     assert np.isclose(data["current"]["estimation"]["max_speed_allowed_m_s"], 0.05)
     plain = subprocess.run(cmd[:5], capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert "current:" not in plain.stdout  # no [current]: no verdict
+
+
+def test_in_a_stratified_column_the_lines_read_the_modes_flow_not_the_cosine():
+    """shelf_thermocline (a thermocline, a tide and a shear): the estimation band k a(z_i)/omega
+    uses a(z_i), the largest |fx| the stratified ocean itself gives at each held depth over a
+    wave period (sampled from the ocean model, not from the structure the verdict reads), and
+    the law's centre is where that ocean's fx vanishes.  The cosine's figures differ there by
+    far more than the sampling's error (a few 1e-4): a verdict that kept the cosine fails."""
+    from fmus.model import modes, ocean
+
+    m = mission.load(ROOT / "examples" / "sea" / "shelf_thermocline.toml")
+    w, c = m.wave, m.controller
+    mode = modes.Mode(m.stratification.profile(w.H), w.k, m.coriolis_f)
+    structure = modes.Structure(mode)
+    cur = currents.Current.from_parameters(w.H, m.current.along_x())
+    args = (cur, w.alpha, w.k, w.omega, c.A, m.plan.estimate, m.plan.z1, m.plan.z2,
+            m.plan.current_aware)
+    v, cosine = current_limits.verdict(*args, structure=structure), current_limits.verdict(*args)
+    sea = ocean.StratifiedWave.of_mode(mode, w.alpha, w.k, w.omega, w.phi)
+    ts = np.linspace(0.0, 2 * np.pi / w.omega, 2001)
+
+    def largest_fx(z):
+        return max(abs(sea.flow_and_gradient(0.0, z, t)[0]) for t in ts)
+
+    band = max(w.k * largest_fx(z) / w.omega for z in v["estimation"]["depths_m"])
+    assert v["estimation"]["band"] == pytest.approx(band, rel=1e-3)
+    assert largest_fx(v["surfing"]["centre_z_m"]) < 1e-3 * max(largest_fx(z) for z in
+                                                               (-1.0, -w.H + 1.0))
+    assert abs(cosine["estimation"]["band"] - band) > 3e-3 * band  # the test can tell them
+    assert abs(cosine["surfing"]["centre_z_m"] - v["surfing"]["centre_z_m"]) > 1.0
+    assert v["structure"] == "mode" and cosine["structure"] == "cosine"
+
+
+def test_a_uniform_column_as_a_mode_gives_the_cosines_lines():
+    """The mode of uniform N is the cosine: the two paths of the verdict agree to the mode
+    solver's accuracy (its grid: ~1e-4 relative)."""
+    from fmus.model import modes, stratification
+
+    m = mission.load(FIG2, ["current.speed=0.2", "current.shear=2e-3"])
+    w, c = m.wave, m.controller
+    N = w.omega * np.sqrt(1.0 + (w.H * w.k / np.pi) ** 2)  # the uniform N whose mode 1 is omega
+    profile = stratification.Profile(np.array([-w.H, 0.0]), np.array([N * N, N * N]), w.H)
+    structure = modes.Structure(modes.Mode(profile, w.k))
+    cur = currents.Current.from_parameters(w.H, m.current.along_x())
+    args = (cur, w.alpha, w.k, w.omega, c.A, True, None, None, True)
+    v, cosine = current_limits.verdict(*args, structure=structure), current_limits.verdict(*args)
+    assert v["surfing"]["centre_z_m"] == pytest.approx(-w.H / 2, abs=1e-3 * w.H)
+    for line, key in (("estimation", "band"), ("surfing", "band"), ("shear", "R")):
+        assert v[line][key] == pytest.approx(cosine[line][key], rel=1e-3), (line, key)

@@ -10,6 +10,10 @@ against the estimation (Lemma 4.2 + fit) and the rendezvous law (9)/(12) (docs/c
   needs the phase to turn at each held depth, |omega - k U| > k a(z_i) (a the wave's horizontal
   speed there): |1 - U/c| > r(z_i) = k alpha (pi/H) |cos(pi z_i/H)| / omega for every U the
   current takes at z_i (docs/estimation.md, "Estimation in a current").
+- In a stratified column (``structure``, modes.Structure) the cosine becomes the mode's: the
+  wave's horizontal speed at z is alpha U_ref u(z) (u = W'/U_ref), the law parks the fleet where
+  u = 0 and swings it by A / u'(z) in depth there; each line below reads these in place of
+  pi/H, cos(pi z/H), mid-depth and pi/H.
 - Law, barotropic part: it carries every drifter alike; the phase the fleet sees turns at
   |omega - k U|, and the wave's own speed k alpha (pi/H) A can hold it still once
   |1 - U/c| < k alpha (pi/H) A / omega (the fleet surfs the wave).
@@ -74,24 +78,55 @@ def speeds_at(current, z) -> tuple[float, float]:
     return lo - p, hi + p
 
 
+class _Cosine:
+    """Uniform N: the paper's structure, d = cos(pi z / H)."""
+
+    def __init__(self, H):
+        self.H, self.U_ref = H, math.pi / H
+
+    def horizontal(self, z):
+        return math.cos(math.pi * z / self.H)
+
+    def centre(self):
+        return -self.H / 2.0, math.pi / self.H  # (height, u' there)
+
+
+class _Mode:
+    """A stratified column's mode 1 (modes.Structure)."""
+
+    def __init__(self, structure):
+        self.s, self.U_ref = structure, structure.U_ref
+
+    def horizontal(self, z):
+        return float(self.s.horizontal(z))
+
+    def centre(self):
+        z = self.s.z_of(0.0)
+        return z, self.s.d(z)[1]
+
+
 def verdict(current, alpha, k, omega, A, estimate=True, z1=None, z2=None,
-            current_aware=True) -> dict:
+            current_aware=True, structure=None) -> dict:
     """The three lines and whether the mission is on the go side of each; ``current_aware``:
-    the estimator models the current (the default with a [current]) or not."""
+    the estimator models the current (the default with a [current]) or not; ``structure``: a
+    stratified column's mode (modes.Structure), None for uniform N."""
     H = current.H
+    shape = _Cosine(H) if structure is None else _Mode(structure)
     c = omega / k
-    swing = k * alpha * math.pi / H * A / omega  # the wave's share of the phase rate the law sees
+    # the wave's share of the phase rate the law sees
+    swing = k * alpha * shape.U_ref * A / omega
     zs = estimation_depths(H, z1, z2)
     u_est = max(largest_speed_at(current, z) for z in zs)
     lo, hi, _ = _bounds(current)
-    p_mid = abs(current.sheared_profile(-H / 2)[0])  # where the law parks the fleet
+    z_centre, slope = shape.centre()
+    p_mid = abs(current.sheared_profile(z_centre)[0])  # where the law parks the fleet
     u_mid = [lo - p_mid, hi + p_mid]
     closest = min(abs(1.0 - u / c) for u in u_mid) if not (u_mid[0] <= c <= u_mid[1]) else 0.0
     S = largest_shear(current)
-    R = S * H * H / (alpha * math.pi ** 2)
+    R = S / (alpha * shape.U_ref * slope)  # uniform N: S H^2 / (alpha pi^2)
     # current-aware: the phase must turn at every held depth, |1 - U/c| > r(z_i)
     turning = [(_closest_to(c, *speeds_at(current, z)),
-                abs(k * alpha * math.pi / H * math.cos(math.pi * z / H) / omega)) for z in zs]
+                abs(k * alpha * shape.U_ref * shape.horizontal(z) / omega)) for z in zs]
     turns = all(closest > r for closest, r in turning)
     est = {"applies": bool(estimate), "current_aware": bool(current_aware), "depths_m": zs,
            "max_speed_m_s": u_est, "doppler": u_est / c}
@@ -104,12 +139,13 @@ def verdict(current, alpha, k, omega, A, estimate=True, z1=None, z2=None,
     out = {
         "phase_speed_m_s": c,
         "estimation": est,
-        "surfing": {"speeds_at_mid_depth_m_s": u_mid, "closest_to_c": closest, "band": swing,
-                    "go": closest > swing},
+        "structure": "cosine" if structure is None else "mode",
+        "surfing": {"speeds_at_mid_depth_m_s": u_mid, "centre_z_m": z_centre,
+                    "closest_to_c": closest, "band": swing, "go": closest > swing},
         "shear": {"max_shear_1_s": S, "R": R, "line": SHEAR_LINE / math.sqrt(swing) if swing > 0
                   else math.inf, "go": R * math.sqrt(swing) < SHEAR_LINE},
     }
     out["go"] = all(out[key]["go"] for key in ("estimation", "surfing", "shear"))
-    out["max_shear_allowed_1_s"] = alpha * math.pi ** 2 / (H * H) * out["shear"]["line"] \
+    out["max_shear_allowed_1_s"] = alpha * shape.U_ref * slope * out["shear"]["line"] \
         if swing > 0 else math.inf
     return out
