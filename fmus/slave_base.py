@@ -415,19 +415,22 @@ class Slave(Fmi2Slave, metaclass=_DeclaredOnce):
     def _tables(self) -> None:
         """Per value reference: its key (shared by every instance of the class) and, per type,
         its home (the dict holding it; for a value reference of another type, a home that
-        refuses: a get or set of the wrong type is fmi2Error)."""
+        refuses: a get or set of the wrong type is fmi2Error).  Tuples, replaced whole when
+        they change, never changed in place: the export library keeps what it resolved from
+        them as long as they are the same objects."""
         size = max((v.value_reference for v in self.vars.values()), default=-1) + 1
         keys = [None] * size
         homes = {kind: [_ELSEWHERE[kind]] * size for kind in _KINDS}
         for vr, (kind, name) in self._typed.items():
             owner, key = self._routes.get(name, (self, name))
             keys[vr], homes[kind][vr] = key, vars(owner)
-        shared = (type(self), tuple(keys), frozenset(self._derived))
+        keys = tuple(keys)
+        shared = (type(self), keys, frozenset(self._derived))
         # every instance of a class declares the same variables: share one copy of the tables the
         # hot path reads (fewer distinct cache lines per instance in large fleets)
         self._keys, self._derived = _SHARED_TABLES.setdefault(shared, (keys, self._derived))
-        self._homes = homes["Real"]
-        self._int_homes, self._bool_homes = homes["Integer"], homes["Boolean"]
+        self._homes = tuple(homes["Real"])
+        self._int_homes, self._bool_homes = tuple(homes["Integer"]), tuple(homes["Boolean"])
 
     def register_variable(self, var, nested: bool = True):
         """pythonfmu's registration (for a variable made by the slave itself, such as a String),

@@ -277,3 +277,114 @@ def test_an_exception_in_advance_is_discard_with_the_same_message_on_both_paths(
             s.terminate()
             s.freeInstance()
 
+
+
+def _slave_object(cls, instance_name):
+    """The slave object an instance of this process hosts (its library made it here)."""
+    import gc
+
+    (slave,) = [o for o in gc.get_objects()
+                if type(o) is cls and getattr(o, "instance_name", None) == instance_name]
+    return slave
+
+
+def test_one_array_with_new_contents_is_resolved_anew_on_both_paths(images):
+    """A host passing the same C array with other value references (or another count) gets the
+    values of those references: what the library resolved for a list is kept per contents."""
+    md, unzipdir = images["controller"]
+    reals = [v.valueReference for v in md.modelVariables
+             if v.causality == "output" and v.type == "Real"]
+    inputs = [v for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
+    direct, python, cls = _pair(md, unzipdir)
+    rng = random.Random(7)
+    try:
+        for s in (direct, python):
+            _start(s)
+        slave = _slave_object(cls, "direct")
+        refs, out = (ctypes.c_uint * 6)(), (ctypes.c_double * 6)()
+        seen = []
+        for k in range(60):
+            n = rng.randint(1, 6)
+            refs[:n] = rng.sample(reals, n)  # the same array, new contents (and count)
+            if k % 3 == 0:  # a set through one array too, then the gets see it
+                chosen = rng.sample(inputs, n)
+                values = [_value(rng, v) for v in chosen]
+                for s in (direct, python):
+                    arr = (ctypes.c_uint * 6)()
+                    arr[:n] = [v.valueReference for v in chosen]
+                    vals = (ctypes.c_double * 6)(*values)
+                    assert s._functions["fmi2SetReal"](s.component, arr, n, vals) == 0
+            if k % 5 == 4:
+                for s in (direct, python):
+                    s.doStep(0.1 * k, STEP)
+            got = []
+            for s in (direct, python):
+                assert s._functions["fmi2GetReal"](s.component, refs, n, out) == 0
+                got.append(_bits(out[:n]))
+            assert got[0] == got[1], refs[:n]
+            # and they are these references' values (read in Python, past every cache of the
+            # library, which both paths share)
+            assert got[0] == _bits([slave._homes[vr][slave._keys[vr]] for vr in refs[:n]])
+            seen.append(tuple(refs[:n]))
+        assert len(set(seen)) > 40  # mostly other lists through the one array
+    finally:
+        for s in (direct, python):
+            s.terminate()
+            s.freeInstance()
+
+
+def test_tables_replaced_between_calls_are_followed_on_the_direct_path(images):
+    """The slave rebuilds its tables (a variable routed to another object, an FMU state
+    restored): the next set and get of a list the library resolved before go to the new
+    homes, as the Python methods' do."""
+    md, unzipdir = images["drifter"]
+    by_name = {v.name: v for v in md.modelVariables}
+    inputs = [v for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
+    outputs = [v.valueReference for v in md.modelVariables
+               if v.causality == "output" and v.type == "Real"]
+    routed = inputs[0]
+    direct, python, cls = _pair(md, unzipdir)
+    try:
+        for s in (direct, python):
+            _start(s)
+        slaves = [_slave_object(cls, name) for name in ("direct", "python")]
+        owners = [types_namespace() for _ in slaves]
+        refs = [v.valueReference for v in inputs]
+        for round_ in range(3):
+            values = [0.01 * (round_ + 1) * (k + 1) for k in range(len(refs))]
+            for s in (direct, python):
+                s.setReal(refs, values)
+                s.doStep(0.1 * round_, STEP)
+            got = [s.getReal(outputs) for s in (direct, python)]
+            assert _bits(got[0]) == _bits(got[1])
+            # new tables (new tuple objects), one input now living in another object
+            for slave, owner in zip(slaves, owners):
+                setattr(owner, routed.name, getattr(slave, routed.name))
+                slave.route(routed.name, owner)
+                slave._tables()
+        for s in (direct, python):
+            s.setReal(refs, [0.5] * len(refs))
+        for slave, owner in zip(slaves, owners):
+            assert getattr(owner, routed.name) == 0.5  # written into the routed home
+        state = [s.getFMUstate() for s in (direct, python)]
+        for s in (direct, python):
+            s.setReal(refs, [0.25] * len(refs))
+            s.doStep(1.0, STEP)
+        for s, st in zip((direct, python), state):
+            s.setFMUstate(st)  # the tables rebuilt at the next call
+            s.setReal(refs[:1], [0.125])
+        got = [s.getReal(outputs + [by_name[routed.name].valueReference]) for s in
+               (direct, python)]
+        assert _bits(got[0]) == _bits(got[1])
+        for s, st in zip((direct, python), state):
+            s.freeFMUstate(st)
+    finally:
+        for s in (direct, python):
+            s.terminate()
+            s.freeInstance()
+
+
+def types_namespace():
+    import types
+
+    return types.SimpleNamespace()

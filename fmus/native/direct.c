@@ -2,8 +2,8 @@
  * Python set_real, get_real, ..., do_step.
  *
  * A slave of fmus/slave_base.py keeps every Real, Integer and Boolean in a dict per value
- * reference (its tables: ``_homes``/``_int_homes``/``_bool_homes`` hold the dict, ``_keys`` the
- * key) and tracks its lazy outputs with two flags (``_stale``: outputs not recomputed since an
+ * reference (its tables, tuples: ``_homes``/``_int_homes``/``_bool_homes`` hold the dict,
+ * ``_keys`` the key) and tracks its lazy outputs with two flags (``_stale``: outputs not recomputed since an
  * input, the time or the state changed; ``_unstarted``: parameters set since start() took
  * them).  Its class says which of those methods are the base's own (``_native_direct``, a bit
  * mask: bit 2k set_, bit 2k+1 get_ of type k; bit 6 do_step; bit 7 advance, which does nothing
@@ -22,10 +22,19 @@
  * errors, its messages stay the same): tables not built yet (None), parameters to take
  * (_unstarted), a reference out of range or of another type, a key missing.  The checks come
  * before any value is written, so a set handed over to Python has changed nothing.  A class
- * without ``_native_direct`` (any other pythonfmu slave) always takes the Python methods.  Every function here runs with the GIL held.
+ * without ``_native_direct`` (any other pythonfmu slave) always takes the Python methods.
+ *
+ * What a value-reference list resolves to (each reference's home dict and key) is kept with the
+ * list's cache entry (slave.c's ref_entry: the list compared value by value, so a host passing
+ * another list, or the same array with new contents, finds another entry), together with the
+ * tables it was resolved from.  The tables are tuples the entry holds, so while the slave's
+ * tables are the same objects (one dict lookup each per call) nothing resolved can have changed;
+ * the slave replaces them whole when a variable is routed anew or an FMU state is restored, and
+ * the next call resolves again.  Every function here runs with the GIL held.
  */
 #include "fmu.h"
 
+#include <stdlib.h>
 #include <string.h>
 
 #define DIRECT_STEP (1u << 6)
@@ -90,8 +99,19 @@ void direct_bind(Instance *inst)
     inst->direct = (unsigned)bits;
 }
 
+static void forget_slots(RefTuple *entry)
+{
+    Py_CLEAR(entry->homes_of);
+    Py_CLEAR(entry->keys_of);
+    free(entry->slots);
+    entry->slots = NULL;
+    entry->slots_type = -1;
+}
+
 void direct_release(Instance *inst)
 {
+    for (size_t j = 0; j < inst->n_ref_tuples; ++j)
+        forget_slots(&inst->ref_tuples[j]);
     Py_CLEAR(inst->dict);
     Py_CLEAR(inst->input_stamp);
     inst->direct = 0;
@@ -108,37 +128,63 @@ static int flag(Instance *inst, PyObject *key)
     return PyObject_IsTrue(v);
 }
 
-/* The homes and keys lists (borrowed), or 0 when they are not built. */
+/* The homes and keys tables (borrowed), or 0 when they are not built (None) or not tuples. */
 static int tables(Instance *inst, int type, PyObject **homes, PyObject **keys)
 {
     *homes = PyDict_GetItemWithError(inst->dict, k.homes[type]);
-    *keys = PyDict_GetItemWithError(inst->dict, k.keys);
-    if (PyErr_Occurred())
+    *keys = *homes ? PyDict_GetItemWithError(inst->dict, k.keys) : NULL;
+    if (*keys == NULL && PyErr_Occurred())
         PyErr_Clear();
-    return *homes && *keys && PyList_Check(*homes) && PyList_Check(*keys);
+    return *keys && PyTuple_CheckExact(*homes) && PyTuple_CheckExact(*keys);
 }
 
-/* Every reference's home dict and key (borrowed) into home[i], key[i]: 0 if one is not a plain
- * dict entry of this type (the Python method then answers, with its error). */
+/* Every reference's home dict and key (borrowed) into slots[2i], slots[2i + 1]: 0 if one is not
+ * a plain dict entry of this type (the Python method then answers, with its error). */
 static int resolve(PyObject *homes, PyObject *keys, const fmi2ValueReference *vr, size_t nvr,
-                   PyObject **home, PyObject **key)
+                   PyObject **slots)
 {
-    Py_ssize_t nh = PyList_Size(homes), nk = PyList_Size(keys);
+    Py_ssize_t nh = PyTuple_Size(homes), nk = PyTuple_Size(keys);
     for (size_t i = 0; i < nvr; ++i) {
         if ((Py_ssize_t)vr[i] >= nh || (Py_ssize_t)vr[i] >= nk)
             return 0;
-        home[i] = PyList_GetItem(homes, (Py_ssize_t)vr[i]);
-        key[i] = PyList_GetItem(keys, (Py_ssize_t)vr[i]);
-        if (home[i] == NULL || key[i] == NULL || !PyDict_Check(home[i]) ||
-            !PyUnicode_Check(key[i])) {
+        PyObject *home = PyTuple_GetItem(homes, (Py_ssize_t)vr[i]);
+        PyObject *key = PyTuple_GetItem(keys, (Py_ssize_t)vr[i]);
+        if (home == NULL || key == NULL || !PyDict_CheckExact(home) || !PyUnicode_CheckExact(key)) {
             PyErr_Clear();
             return 0;
         }
+        slots[2 * i] = home;
+        slots[2 * i + 1] = key;
     }
     return 1;
 }
 
-#define BATCH 64 /* references resolved per round (a longer call goes round by round) */
+/* The references' homes and keys (resolve): the entry's, when it resolved them from these very
+ * tables for this type (tuples, which the entry holds: neither can have changed since), else
+ * resolved now, into the entry or, without one (the cache is full), into *scratch, which the
+ * caller frees.  NULL where resolve fails (or out of memory): the Python method answers. */
+static PyObject **slots_of(RefTuple *entry, int type, PyObject *homes, PyObject *keys,
+                           const fmi2ValueReference *vr, size_t nvr, PyObject ***scratch)
+{
+    *scratch = NULL;
+    if (entry && entry->slots_type == type && entry->homes_of == homes && entry->keys_of == keys)
+        return entry->slots;
+    PyObject **slots = malloc((2 * nvr + 1) * sizeof *slots);
+    if (slots == NULL || !resolve(homes, keys, vr, nvr, slots)) {
+        free(slots);
+        return NULL;
+    }
+    if (entry == NULL)
+        return *scratch = slots;
+    forget_slots(entry);
+    Py_INCREF(homes);
+    Py_INCREF(keys);
+    entry->homes_of = homes;
+    entry->keys_of = keys;
+    entry->slots = slots;
+    entry->slots_type = type;
+    return slots;
+}
 
 static PyObject *python_value(int type, const void *values, size_t i)
 {
@@ -157,30 +203,26 @@ int direct_set(Instance *inst, int type, const fmi2ValueReference *vr, size_t nv
 {
     if (type == TYPE_STRING || !(inst->direct & (1u << (2 * type))))
         return 0;
-    PyObject *homes, *keys, *home[BATCH], *key[BATCH];
+    PyObject *homes, *keys, **scratch;
     if (!tables(inst, type, &homes, &keys))
         return 0;
-    if (nvr > BATCH) /* every check before any write (a short call: in its one round) */
-        for (size_t at = 0; at < nvr; at += BATCH)
-            if (!resolve(homes, keys, vr + at, nvr - at < BATCH ? nvr - at : BATCH, home, key))
-                return 0;
-    for (size_t at = 0; at < nvr; at += BATCH) {
-        size_t n = nvr - at < BATCH ? nvr - at : BATCH;
-        if (!resolve(homes, keys, vr + at, n, home, key))
-            return 0; /* (only a short call gets here) */
-        for (size_t i = 0; i < n; ++i) {
-            PyObject *v = python_value(type, values, at + i);
-            int rc = v ? PyDict_SetItem(home[i], key[i], v) : -1;
-            Py_XDECREF(v);
-            if (rc < 0) {
-                *status = python_failure(inst, type == TYPE_REAL ? "set_real" : type ==
-                                         TYPE_INTEGER ? "set_integer" : "set_boolean");
-                return 1;
-            }
-        }
+    PyObject **slot = slots_of(ref_entry(inst, vr, nvr), type, homes, keys, vr, nvr, &scratch);
+    if (slot == NULL)
+        return 0; /* every check came before any write */
+    int rc = 0;
+    for (size_t i = 0; i < nvr && rc == 0; ++i) {
+        PyObject *v = python_value(type, values, i);
+        rc = v ? PyDict_SetItem(slot[2 * i], slot[2 * i + 1], v) : -1;
+        Py_XDECREF(v);
+    }
+    free(scratch);
+    if (rc < 0) {
+        *status = python_failure(inst, type == TYPE_REAL ? "set_real" : type == TYPE_INTEGER
+                                 ? "set_integer" : "set_boolean");
+        return 1;
     }
     int initialised = flag(inst, k.initialised);
-    int rc = initialised < 0 ? -1 : PyDict_SetItem(inst->dict, k.stale, Py_True);
+    rc = initialised < 0 ? -1 : PyDict_SetItem(inst->dict, k.stale, Py_True);
     if (rc == 0 && !initialised)
         rc = PyDict_SetItem(inst->dict, k.unstarted, Py_True);
     if (rc == 0 && type == TYPE_REAL && inst->input_stamp) {
@@ -244,8 +286,8 @@ int direct_get(Instance *inst, int type, const fmi2ValueReference *vr, size_t nv
         PyErr_Clear();
         return 0;
     }
+    RefTuple *entry = ref_entry(inst, vr, nvr);
     if (stale) {
-        RefTuple *entry = ref_entry(inst, vr, nvr);
         int hit = entry ? touches_derived(inst, entry) : touches_derived_now(inst, vr, nvr);
         if (hit < 0) {
             PyErr_Clear();
@@ -265,32 +307,32 @@ int direct_get(Instance *inst, int type, const fmi2ValueReference *vr, size_t nv
             }
         }
     }
-    PyObject *homes, *keys, *home[BATCH], *key[BATCH];
+    /* the tables after refresh(), which may have routed a variable anew */
+    PyObject *homes, *keys, **scratch;
     if (!tables(inst, type, &homes, &keys))
         return 0; /* the Python method builds them (refreshed already: it will not again) */
-    for (size_t at = 0; at < nvr; at += BATCH) {
-        size_t n = nvr - at < BATCH ? nvr - at : BATCH;
-        if (!resolve(homes, keys, vr + at, n, home, key))
-            return 0;
-        for (size_t i = 0; i < n; ++i) {
-            PyObject *item = PyDict_GetItemWithError(home[i], key[i]); /* borrowed */
-            if (item == NULL) {
-                PyErr_Clear();
-                return 0; /* a missing key: Python's error */
-            }
+    PyObject **slot = slots_of(entry, type, homes, keys, vr, nvr, &scratch);
+    if (slot == NULL)
+        return 0;
+    int rc = 0;
+    for (size_t i = 0; i < nvr && rc == 0; ++i) {
+        PyObject *item = PyDict_GetItemWithError(slot[2 * i], slot[2 * i + 1]); /* borrowed */
+        if (item == NULL) {
+            PyErr_Clear();
+            free(scratch);
+            return 0; /* a missing key: Python's error */
+        }
+        if (type == TYPE_INTEGER && !PyLong_Check(item)) {
             /* get_integer's int(): the model may keep a count as a float */
-            PyObject *whole = type == TYPE_INTEGER && !PyLong_Check(item) ? PyNumber_Long(item)
-                                                                          : NULL;
-            int rc = type == TYPE_INTEGER && !PyLong_Check(item) && whole == NULL
-                         ? -1 : scalar_from_python(type, whole ? whole : item, values, at + i);
+            PyObject *whole = PyNumber_Long(item);
+            rc = whole ? scalar_from_python(type, whole, values, i) : -1;
             Py_XDECREF(whole);
-            if (rc < 0) {
-                *status = python_failure(inst, what[type]);
-                return 1;
-            }
+        } else {
+            rc = scalar_from_python(type, item, values, i);
         }
     }
-    *status = fmi2OK;
+    free(scratch);
+    *status = rc < 0 ? python_failure(inst, what[type]) : fmi2OK;
     return 1;
 }
 

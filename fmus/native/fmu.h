@@ -36,6 +36,11 @@ typedef struct {
     PyObject *derived;
     Py_ssize_t derived_size;
     int touches_derived;
+    /* direct.c: each reference's home dict and key (slots[2i], slots[2i + 1]; borrowed from
+     * the tables homes_of and keys_of, tuples held here), for the type slots_type */
+    PyObject *homes_of, *keys_of;
+    PyObject **slots;
+    int slots_type;
 } RefTuple;
 
 #define REF_TUPLES 32
@@ -61,6 +66,7 @@ typedef struct Instance {
     PyObject *strings;          /* bytes kept alive for the last fmi2GetString's pointers */
     RefTuple ref_tuples[REF_TUPLES];
     size_t n_ref_tuples;
+    size_t ref_hint;            /* where ref_entry looks first: after the list found last */
 
     /* direct.c: the slave's __dict__, its _native_direct mask and input_stamp (NULL: none) */
     PyObject *dict;
@@ -91,7 +97,9 @@ fmi2Status slave_get(Instance *inst, int type, const fmi2ValueReference *vr, siz
                      void *values);
 fmi2Status slave_step(Instance *inst, double t, double h, int *accepted);
 fmi2Status python_failure(Instance *inst, const char *what);  /* fmi2Fatal, instance broken */
-RefTuple *ref_entry(Instance *inst, const fmi2ValueReference *vr, size_t nvr); /* NULL: full */
+/* the cached entry of a list (made if there is room), or NULL: the cache is full or out of
+ * memory (no Python error is left set) */
+RefTuple *ref_entry(Instance *inst, const fmi2ValueReference *vr, size_t nvr);
 fmi2Status python_error(Instance *inst, const char *what);    /* fmi2Error, instance intact */
 void drain_log_queue(Instance *inst);
 

@@ -271,6 +271,7 @@ void slave_release(Instance *inst)
         free(inst->ref_tuples[k].refs);
     }
     inst->n_ref_tuples = 0;
+    inst->ref_hint = 0;
 }
 
 fmi2Status slave_call(Instance *inst, const char *what, PyObject *method, PyObject *a,
@@ -288,17 +289,9 @@ fmi2Status slave_call(Instance *inst, const char *what, PyObject *method, PyObje
     return fmi2OK;
 }
 
-/* The value references as a tuple (a new reference), from the instance's cache when the list
- * was seen before. */
-static PyObject *ref_tuple(Instance *inst, const fmi2ValueReference *vr, size_t nvr)
+/* The value references as a new tuple. */
+static PyObject *new_ref_tuple(const fmi2ValueReference *vr, size_t nvr)
 {
-    for (size_t k = 0; k < inst->n_ref_tuples; ++k) {
-        RefTuple *t = &inst->ref_tuples[k];
-        if (t->count == nvr && memcmp(t->refs, vr, nvr * sizeof *vr) == 0) {
-            Py_INCREF(t->tuple);
-            return t->tuple;
-        }
-    }
     PyObject *tuple = PyTuple_New((Py_ssize_t)nvr);
     for (size_t i = 0; tuple && i < nvr; ++i) {
         PyObject *ref = PyLong_FromUnsignedLong(vr[i]);
@@ -306,35 +299,50 @@ static PyObject *ref_tuple(Instance *inst, const fmi2ValueReference *vr, size_t 
             Py_CLEAR(tuple);
         }
     }
-    if (tuple && inst->n_ref_tuples < REF_TUPLES) {
-        RefTuple *t = &inst->ref_tuples[inst->n_ref_tuples];
-        t->refs = malloc(nvr ? nvr * sizeof *vr : 1);
-        if (t->refs) {
-            memcpy(t->refs, vr, nvr * sizeof *vr);
-            t->count = nvr;
-            t->tuple = tuple;
-            t->derived = NULL;
-            Py_INCREF(tuple);
-            inst->n_ref_tuples++;
-        }
-    }
     return tuple;
 }
 
-/* The cached entry of the list (made if there is room), or NULL (the cache is full, or out of
- * memory: no Python error is left set). */
+/* Looked for from ref_hint on: a master passes its lists in the same order at every step, so
+ * the list after the one found last is mostly the one asked for. */
 RefTuple *ref_entry(Instance *inst, const fmi2ValueReference *vr, size_t nvr)
 {
-    PyObject *tuple = ref_tuple(inst, vr, nvr);
-    if (tuple == NULL) {
+    size_t n = inst->n_ref_tuples, k = inst->ref_hint < n ? inst->ref_hint : 0;
+    for (size_t j = 0; j < n; ++j, k = k + 1 < n ? k + 1 : 0) {
+        RefTuple *t = &inst->ref_tuples[k];
+        if (t->count == nvr && memcmp(t->refs, vr, nvr * sizeof *vr) == 0) {
+            inst->ref_hint = k + 1;
+            return t;
+        }
+    }
+    if (n == REF_TUPLES)
+        return NULL;
+    RefTuple *t = &inst->ref_tuples[n];
+    memset(t, 0, sizeof *t);
+    t->refs = malloc(nvr ? nvr * sizeof *vr : 1);
+    t->tuple = t->refs ? new_ref_tuple(vr, nvr) : NULL;
+    if (t->tuple == NULL) {
+        free(t->refs);
+        t->refs = NULL;
         PyErr_Clear();
         return NULL;
     }
-    Py_DECREF(tuple); /* the cache's own reference keeps a cached one */
-    for (size_t k = inst->n_ref_tuples; k-- > 0;)
-        if (inst->ref_tuples[k].tuple == tuple)
-            return &inst->ref_tuples[k];
-    return NULL;
+    memcpy(t->refs, vr, nvr * sizeof *vr);
+    t->count = nvr;
+    t->slots_type = -1;
+    inst->n_ref_tuples++;
+    inst->ref_hint = n + 1;
+    return t;
+}
+
+/* The value references as a tuple (a new reference), from the instance's cache when the list
+ * was seen before (or has room there). */
+static PyObject *ref_tuple(Instance *inst, const fmi2ValueReference *vr, size_t nvr)
+{
+    RefTuple *entry = ref_entry(inst, vr, nvr);
+    if (entry == NULL)
+        return new_ref_tuple(vr, nvr);
+    Py_INCREF(entry->tuple);
+    return entry->tuple;
 }
 
 static PyObject *to_python(int type, const void *values, size_t i)
