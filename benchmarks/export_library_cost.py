@@ -17,6 +17,15 @@ replaced and against a C FMU that does nothing, all timed in this one run.
   Interleaved rounds in one process; nanoseconds per call, medians.
 
 Writes ``export_library`` into benchmarks/results.json.  Never run by the tests.
+
+    python benchmarks/export_library_cost.py --baseline-fmus OTHER/build/fmus [--repeats 5]
+
+measures instead this tree's FMUs against another tree's (a checkout of an earlier revision,
+built there), each on its own library and slave code, in alternating fresh processes: Fig. 2
+stepping (us per FMU step, wall and CPU), and per call on the wave field (a get of one fresh
+output, a set of its two inputs, a doStep) and on the controller (a set of its every Real
+input, a get of its every Real output, fresh; ns per call).  Medians of the repeats; writes
+``export_library_before_after``.
 """
 from __future__ import annotations
 
@@ -240,15 +249,114 @@ def per_call(tmp: Path, old: Path, repeats: int, n: int = 100_000, block: Path |
     }
 
 
+def _controller_per_call(lib, c, md, n: int) -> tuple[float, float]:
+    """The controller (the widest interface in Fig. 2): a set of every Real input, a get of
+    every Real output already fresh; ns per call."""
+    ins = [v.valueReference for v in md.modelVariables
+           if v.causality == "input" and v.type == "Real"]
+    outs = [v.valueReference for v in md.modelVariables
+            if v.causality == "output" and v.type == "Real"]
+    vin, vout = (ctypes.c_uint * len(ins))(*ins), (ctypes.c_uint * len(outs))(*outs)
+    values, out = (ctypes.c_double * len(ins))(*[0.0] * len(ins)), (ctypes.c_double * len(outs))()
+    nin, nout = ctypes.c_size_t(len(ins)), ctypes.c_size_t(len(outs))
+    get, set_ = lib.fmi2GetReal, lib.fmi2SetReal
+    assert set_(c, vin, nin, values) == 0 and get(c, vout, nout, out) == 0  # now fresh
+    start = time.perf_counter()
+    for _ in range(n):
+        get(c, vout, nout, out)
+    mid = time.perf_counter()
+    for _ in range(n):
+        set_(c, vin, nin, values)
+    end = time.perf_counter()
+    assert get(c, vout, nout, out) == 0  # (the sets left the outputs stale: one refresh)
+    return 1e9 * (mid - start) / n, 1e9 * (end - mid) / n
+
+
+def block_worker(fmu_dir: str, n: int = 20_000, rounds: int = 15) -> dict:
+    """Per call on the wave field and the controller of ``fmu_dir``, each on its own library:
+    the fastest of ``rounds`` rounds of ``n`` calls (the least disturbed by other load)."""
+    import zipfile
+
+    from fmpy import read_model_description
+
+    keep: list = []
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="export_library_block_") as tmp:
+        for block in ("wave_field", "controller"):
+            fmu = Path(fmu_dir) / f"{block}.fmu"
+            unzip = Path(tmp) / block
+            zipfile.ZipFile(fmu).extractall(unzip)
+            md = read_model_description(str(fmu))
+            (lib_path,) = (unzip / "binaries" / "linux64").glob("*.so")
+            lib, c = _instance(lib_path, unzip / "resources", keep)
+            _initialised(lib, c)
+            if block == "wave_field":
+                vrs = {v.name: v.valueReference for v in md.modelVariables}
+                names = ("get_real_1", "set_real_2", "do_step")
+                times = [_block_per_call(lib, c, vrs, n) for _ in range(rounds)]
+            else:
+                names = ("get_real_outputs", "set_real_inputs")
+                times = [_controller_per_call(lib, c, md, n) for _ in range(rounds)]
+            out[block] = {name: min(t[i] for t in times) for i, name in enumerate(names)}
+    return out
+
+
+def before_after(baseline: Path, repeats: int, stop_time: float) -> dict:
+    """This tree's FMUs against ``baseline``'s, alternating fresh processes."""
+    sys.path.insert(0, str(ROOT))
+    from orchestrator import build
+
+    dirs = {"after": Path(build.ensure_built()["drifter"]).parent, "before": baseline}
+    rows = []
+    for rep in range(repeats):
+        order = ("after", "before") if rep % 2 == 0 else ("before", "after")
+        row = {k: {"fig2": _fresh(["--fig2-worker", str(dirs[k]), str(stop_time)]),
+                   "calls": _fresh(["--block-worker", str(dirs[k])])} for k in order}
+        assert row["after"]["fig2"]["meeting_point"] == row["before"]["fig2"]["meeting_point"]
+        rows.append(row)
+        print(f"  pair {rep + 1}/{repeats}: after {row['after']['fig2']['us_cpu']:.3f}, before "
+              f"{row['before']['fig2']['us_cpu']:.3f} us CPU per FMU step", flush=True)
+    med = statistics.median
+    calls = {(b, c) for b, d in rows[0]["after"]["calls"].items() for c in d}
+    return {
+        "baseline": str(baseline), "fig2_stop_time_s": stop_time,
+        "fig2_us_per_fmu_step": {k: {u: med(r[k]["fig2"][u] for r in rows) for u in
+                                     ("us", "us_cpu")} for k in dirs},
+        "fig2_after_over_before_cpu": med(r["after"]["fig2"]["us_cpu"] / r["before"]["fig2"]["us_cpu"]
+                                          for r in rows),
+        "ns_per_call": {k: {f"{b}.{c}": med(r[k]["calls"][b][c] for r in rows)
+                            for b, c in sorted(calls)} for k in dirs},
+        "after_over_before": {f"{b}.{c}": med(r["after"]["calls"][b][c] / r["before"]["calls"][b][c]
+                                              for r in rows) for b, c in sorted(calls)},
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--stop-time", type=float, default=600.0)
     parser.add_argument("--no-write", action="store_true")
+    parser.add_argument("--baseline-fmus", type=Path,
+                        help="another tree's built FMUs: this tree's against them")
     parser.add_argument("--fig2-worker", nargs=2, help=argparse.SUPPRESS)
+    parser.add_argument("--block-worker", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.fig2_worker:
         print(json.dumps(fig2_worker(args.fig2_worker[0], float(args.fig2_worker[1]))))
+        return
+    if args.block_worker:
+        print(json.dumps(block_worker(args.block_worker)))
+        return
+    if args.baseline_fmus:
+        load = os.getloadavg()
+        result = {**before_after(args.baseline_fmus, args.repeats, args.stop_time),
+                  "load_before": load, "load_after": os.getloadavg()}
+        print(json.dumps(result, indent=1))
+        if not args.no_write:
+            path = ROOT / "benchmarks" / "results.json"
+            data = json.loads(path.read_text()) if path.exists() else {}
+            data["export_library_before_after"] = result
+            path.write_text(json.dumps(data, indent=2) + "\n")
         return
     sys.path.insert(0, str(ROOT))
     sys.path.insert(0, str(ROOT / "tests"))
