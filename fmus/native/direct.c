@@ -322,7 +322,11 @@ int direct_get(Instance *inst, int type, const fmi2ValueReference *vr, size_t nv
             free(scratch);
             return 0; /* a missing key: Python's error */
         }
-        if (type == TYPE_INTEGER && !PyLong_Check(item)) {
+        if (type == TYPE_REAL) {
+            double v = PyFloat_AsDouble(item);
+            rc = v == -1.0 && PyErr_Occurred() ? -1 : 0;
+            ((fmi2Real *)values)[i] = v;
+        } else if (type == TYPE_INTEGER && !PyLong_Check(item)) {
             /* get_integer's int(): the model may keep a count as a float */
             PyObject *whole = PyNumber_Long(item);
             rc = whole ? scalar_from_python(type, whole, values, i) : -1;

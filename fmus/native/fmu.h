@@ -64,14 +64,15 @@ typedef struct Instance {
     PyObject *slave;            /* its instance */
     PyObject *log_queue;        /* slave._get_log_queue(): LogMsg objects the slave appended */
     PyObject *strings;          /* bytes kept alive for the last fmi2GetString's pointers */
-    RefTuple ref_tuples[REF_TUPLES];
-    size_t n_ref_tuples;
-    size_t ref_hint;            /* where ref_entry looks first: after the list found last */
 
     /* direct.c: the slave's __dict__, its _native_direct mask and input_stamp (NULL: none) */
     PyObject *dict;
     PyObject *input_stamp;
     unsigned direct;
+
+    size_t n_ref_tuples;
+    size_t ref_hint;            /* where ref_entry looks first: after the list found last */
+    RefTuple ref_tuples[REF_TUPLES]; /* last: the fields every call reads share cache lines */
 } Instance;
 
 /* interpreter.c */
