@@ -159,16 +159,22 @@ static int resolve(PyObject *homes, PyObject *keys, const fmi2ValueReference *vr
     return 1;
 }
 
+#define STACK_SLOTS 64 /* a list the cache has no room for, up to 32 references: on the stack */
+
 /* The references' homes and keys (resolve): the entry's, when it resolved them from these very
  * tables for this type (tuples, which the entry holds: neither can have changed since), else
- * resolved now, into the entry or, without one (the cache is full), into *scratch, which the
- * caller frees.  NULL where resolve fails (or out of memory): the Python method answers. */
+ * resolved now, into the entry or, without one (the cache is full), into stack (STACK_SLOTS)
+ * or *scratch, which the caller frees.  NULL where resolve fails (or out of memory): the Python
+ * method answers. */
 static PyObject **slots_of(RefTuple *entry, int type, PyObject *homes, PyObject *keys,
-                           const fmi2ValueReference *vr, size_t nvr, PyObject ***scratch)
+                           const fmi2ValueReference *vr, size_t nvr, PyObject **stack,
+                           PyObject ***scratch)
 {
     *scratch = NULL;
     if (entry && entry->slots_type == type && entry->homes_of == homes && entry->keys_of == keys)
         return entry->slots;
+    if (entry == NULL && 2 * nvr <= STACK_SLOTS)
+        return resolve(homes, keys, vr, nvr, stack) ? stack : NULL;
     PyObject **slots = malloc((2 * nvr + 1) * sizeof *slots);
     if (slots == NULL || !resolve(homes, keys, vr, nvr, slots)) {
         free(slots);
@@ -203,10 +209,11 @@ int direct_set(Instance *inst, int type, const fmi2ValueReference *vr, size_t nv
 {
     if (type == TYPE_STRING || !(inst->direct & (1u << (2 * type))))
         return 0;
-    PyObject *homes, *keys, **scratch;
+    PyObject *homes, *keys, *stack[STACK_SLOTS], **scratch;
     if (!tables(inst, type, &homes, &keys))
         return 0;
-    PyObject **slot = slots_of(ref_entry(inst, vr, nvr), type, homes, keys, vr, nvr, &scratch);
+    PyObject **slot = slots_of(ref_entry(inst, vr, nvr), type, homes, keys, vr, nvr, stack,
+                               &scratch);
     if (slot == NULL)
         return 0; /* every check came before any write */
     int rc = 0;
@@ -308,10 +315,10 @@ int direct_get(Instance *inst, int type, const fmi2ValueReference *vr, size_t nv
         }
     }
     /* the tables after refresh(), which may have routed a variable anew */
-    PyObject *homes, *keys, **scratch;
+    PyObject *homes, *keys, *stack[STACK_SLOTS], **scratch;
     if (!tables(inst, type, &homes, &keys))
         return 0; /* the Python method builds them (refreshed already: it will not again) */
-    PyObject **slot = slots_of(entry, type, homes, keys, vr, nvr, &scratch);
+    PyObject **slot = slots_of(entry, type, homes, keys, vr, nvr, stack, &scratch);
     if (slot == NULL)
         return 0;
     int rc = 0;

@@ -30,6 +30,7 @@
  * lists at every step, so each is converted once. */
 typedef struct {
     size_t count;
+    fmi2ValueReference first;   /* refs[0] (0 for an empty list): most misses end here */
     fmi2ValueReference *refs;
     PyObject *tuple;
     /* direct.c: whether a derived output is among them, for this _derived set of this size */

@@ -309,7 +309,8 @@ RefTuple *ref_entry(Instance *inst, const fmi2ValueReference *vr, size_t nvr)
     size_t n = inst->n_ref_tuples, k = inst->ref_hint < n ? inst->ref_hint : 0;
     for (size_t j = 0; j < n; ++j, k = k + 1 < n ? k + 1 : 0) {
         RefTuple *t = &inst->ref_tuples[k];
-        if (t->count == nvr && memcmp(t->refs, vr, nvr * sizeof *vr) == 0) {
+        if (t->count == nvr && (nvr == 0 || t->first == vr[0]) &&
+            memcmp(t->refs, vr, nvr * sizeof *vr) == 0) {
             inst->ref_hint = k + 1;
             return t;
         }
@@ -328,6 +329,7 @@ RefTuple *ref_entry(Instance *inst, const fmi2ValueReference *vr, size_t nvr)
     }
     memcpy(t->refs, vr, nvr * sizeof *vr);
     t->count = nvr;
+    t->first = nvr ? vr[0] : 0;
     t->slots_type = -1;
     inst->n_ref_tuples++;
     inst->ref_hint = n + 1;
