@@ -318,8 +318,11 @@ def before_after(baseline: Path, repeats: int, stop_time: float) -> dict:
               f"{row['before']['fig2']['us_cpu']:.3f} us CPU per FMU step", flush=True)
     med = statistics.median
     calls = {(b, c) for b, d in rows[0]["after"]["calls"].items() for c in d}
+    rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                         cwd=baseline).stdout.strip()
     return {
-        "baseline": str(baseline), "fig2_stop_time_s": stop_time,
+        "baseline": rev or baseline.name,  # the baseline checkout's revision
+        "fig2_stop_time_s": stop_time,
         "fig2_us_per_fmu_step": {k: {u: med(r[k]["fig2"][u] for r in rows) for u in
                                      ("us", "us_cpu")} for k in dirs},
         "fig2_after_over_before_cpu": med(r["after"]["fig2"]["us_cpu"] / r["before"]["fig2"]["us_cpu"]
