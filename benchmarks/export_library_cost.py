@@ -325,8 +325,8 @@ def before_after(baseline: Path, repeats: int, stop_time: float) -> dict:
         "fig2_stop_time_s": stop_time,
         "fig2_us_per_fmu_step": {k: {u: med(r[k]["fig2"][u] for r in rows) for u in
                                      ("us", "us_cpu")} for k in dirs},
-        "fig2_after_over_before_cpu": med(r["after"]["fig2"]["us_cpu"] / r["before"]["fig2"]["us_cpu"]
-                                          for r in rows),
+        "fig2_after_over_before_cpu": med(r["after"]["fig2"]["us_cpu"]
+                                          / r["before"]["fig2"]["us_cpu"] for r in rows),
         "ns_per_call": {k: {f"{b}.{c}": med(r[k]["calls"][b][c] for r in rows)
                             for b, c in sorted(calls)} for k in dirs},
         "after_over_before": {f"{b}.{c}": med(r["after"]["calls"][b][c] / r["before"]["calls"][b][c]

@@ -9,7 +9,9 @@ stepped before (lazy outputs: a get after a set sees the new inputs' outputs; a 
 set in between sees the state after the step); the Python methods must not have been called on
 the direct instance and must have been on the other.  What the direct path leaves to Python (a
 parameter set before initialisation ends, a value reference of another type, an exception in
-advance) gives both instances the same answer.
+advance) gives both instances the same answer.  What the library keeps per value-reference list
+(each reference's dict and key) must follow the host's array when its contents change and the
+slave's tables when it replaces them.
 """
 from __future__ import annotations
 
@@ -388,3 +390,28 @@ def types_namespace():
     import types
 
     return types.SimpleNamespace()
+
+
+def test_after_a_reset_the_direct_path_reads_what_the_python_methods_read(images):
+    """fmi2Reset makes a new slave object: nothing the library resolved for the old one is
+    used for it."""
+    md, unzipdir = images["wave_field"]
+    direct, python, cls = _pair(md, unzipdir)
+    try:
+        for s in (direct, python):
+            _start(s)
+        _run((direct, python), md, random.Random("before reset"), 60)
+        direct.reset()
+        mask, cls._native_direct = cls._native_direct, 0  # the Python path's new object too
+        try:
+            python.reset()
+        finally:
+            cls._native_direct = mask
+        for s in (direct, python):
+            _start(s)
+        compared, _ = _run((direct, python), md, random.Random("after reset"), 200)
+        assert compared > 50
+    finally:
+        for s in (direct, python):
+            s.terminate()
+            s.freeInstance()

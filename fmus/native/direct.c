@@ -3,12 +3,12 @@
  *
  * A slave of fmus/slave_base.py keeps every Real, Integer and Boolean in a dict per value
  * reference (its tables, tuples: ``_homes``/``_int_homes``/``_bool_homes`` hold the dict,
- * ``_keys`` the key) and tracks its lazy outputs with two flags (``_stale``: outputs not recomputed since an
- * input, the time or the state changed; ``_unstarted``: parameters set since start() took
- * them).  Its class says which of those methods are the base's own (``_native_direct``, a bit
- * mask: bit 2k set_, bit 2k+1 get_ of type k; bit 6 do_step; bit 7 advance, which does nothing
- * and is then not called: an ocean's step only moves its time), and whether a Real set stamps
- * an attribute with the slave's time (``input_stamp``).  For those methods the library does here,
+ * ``_keys`` the key) and tracks its lazy outputs with two flags (``_stale``: outputs not
+ * recomputed since an input, the time or the state changed; ``_unstarted``: parameters set
+ * since start() took them).  Its class says which of those methods are the base's own
+ * (``_native_direct``, a bit mask: bit 2k set_, bit 2k+1 get_ of type k; bit 6 do_step; bit 7
+ * advance, which does nothing and is then not called: an ocean's step only moves its time), and
+ * whether a Real set stamps an attribute with the slave's time (``input_stamp``).  For those methods the library does here,
  * in C, exactly what the Python method does:
  *
  *   set:  homes[vr][keys[vr]] = value for every value; _stale = True; _unstarted = True before
