@@ -37,7 +37,7 @@ import tempfile
 import threading
 from pathlib import Path
 
-from . import export_library, fmu_archive, fmu_bytecode, osp_model, validated
+from . import export_library, fmu_archive, fmu_bytecode, fmu_python, osp_model, validated
 
 log = logging.getLogger("drifters.build")
 ROOT = Path(__file__).resolve().parents[1]
@@ -180,6 +180,7 @@ def _build_one(block: str, directory: Path, lib: Path | None) -> Path:
                                         project_files=[core]))
         if lib is not None:
             export_library.install(fmu, lib)
+        fmu_python.prune(fmu)  # only the modules the block imports (fmu_python.py)
         fmu_bytecode.add(fmu)  # no compiling at every run in the host (fmu_bytecode.py)
         osp_model.add(fmu)  # units and variable groups for OSP tools (osp_model.py)
         problems = validate_fmu(str(fmu))
@@ -198,6 +199,7 @@ def _stale(block: str, directory: Path, fmi: int = 2) -> bool:
     path = fmu_path(block, directory)
     sources = _sources(block) + [Path(__file__), Path(export_library.__file__),
                                  *export_library.sources(), Path(fmu_bytecode.__file__),
+                                 Path(fmu_python.__file__),
                                  Path(osp_model.__file__)]
     if fmi == 3:
         from . import fmi3_build

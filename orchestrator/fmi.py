@@ -24,6 +24,7 @@ import os
 import sys
 from pathlib import Path
 import importlib
+import importlib.util
 
 log = logging.getLogger(__name__)
 
@@ -45,19 +46,43 @@ def _version(text: str) -> tuple[int, ...]:
 def check_versions() -> dict[str, str]:
     """Installed versions of the packages whose internals are used; a warning (logging) for one
     outside ``SUPPORTED`` (pip's pins normally prevent that).  Read from the packages' own
-    ``__version__``: both are imported by every run anyway (fmpy here, pythonfmu by the slaves),
-    while ``importlib.metadata`` would add ~45 ms of imports to each."""
+    ``__version__`` (``importlib.metadata`` would add ~45 ms of imports to each run)."""
     found = {}
     for package, (low, high) in SUPPORTED.items():
-        try:
-            found[package] = str(importlib.import_module(package).__version__)
-        except (ImportError, AttributeError):
+        version = _installed_version(package)
+        if version is None:
             continue
+        found[package] = version
         v = _version(found[package])
         if not low <= v < high:
             log.warning("%s %s is outside the versions this master was written for (>= %s, < %s)",
                         package, found[package], ".".join(map(str, low)), ".".join(map(str, high)))
     return found
+
+
+def _installed_version(package: str) -> str | None:
+    """``package.__version__`` of the installed package, without importing it if it is not
+    imported yet: pythonfmu's ``__init__`` imports its builder (argparse, xml.dom, ~3 ms), and
+    the slaves import pythonfmu's runtime from their FMU's own copy (which leaves it out)."""
+    import re
+
+    module = sys.modules.get(package)
+    if module is not None:
+        return str(getattr(module, "__version__", "")) or None
+    try:
+        spec = importlib.util.find_spec(package)
+    except (ImportError, ValueError):
+        return None
+    for folder in (spec and spec.submodule_search_locations) or ():
+        for name in ("_version.py", "__init__.py"):
+            try:
+                text = Path(folder, name).read_text(encoding="utf-8")
+            except OSError:
+                continue
+            m = re.search(r"""^__version__\s*=\s*['"]([^'"]+)['"]""", text, re.M)
+            if m:
+                return m.group(1)
+    return None
 
 
 def this_platform_only(member: str) -> bool:

@@ -109,19 +109,22 @@ def _schema(fmi_version: str):
 
 def read_model_description(path: Path, validate: bool = True):
     """(fmpy's ModelDescription, problems): with ``validate``, the problems are those of fmpy's
-    read_model_description(validate=True), schema then semantics."""
+    read_model_description(validate=True), schema then semantics; without, fmpy's reading of
+    the description's bytes (``description_cache``: kept between processes)."""
     return _read_model_description(path, validate)
 
 
 @_per_file_version
 def _read_model_description(path: str, validate: bool):
+    if not validate:  # the bytes peek read, through the cache of fmpy's readings
+        from . import description_cache
+
+        return _fmi2_type_names(description_cache.read(peek(path)[1])), ()
     from fmpy import read_model_description as fmpy_read
     from fmpy import validation
     from lxml import etree
 
     md = fmpy_read(path, validate=False)
-    if not validate:
-        return _fmi2_type_names(md), ()
     schema = _schema(md.fmiVersion)
     with zipfile.ZipFile(path) as zf, zf.open("modelDescription.xml") as xml:
         root = etree.parse(xml).getroot()

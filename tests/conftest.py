@@ -1,14 +1,26 @@
 """Shared fixtures: the project's FMUs and the foreign test FMUs, built once per test session."""
 from __future__ import annotations
 
+import os
 import pathlib
+import shutil
 import sys
+import tempfile
 
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT))
+
+
+def pytest_configure(config):
+    """fmpy's readings of model descriptions (orchestrator/description_cache.py) go to a folder
+    of this session, not to the user's cache (the workers of -n inherit it)."""
+    if "DRIFTERS_CACHE_DIR" not in os.environ:
+        folder = tempfile.mkdtemp(prefix="drifters_cache_")
+        os.environ["DRIFTERS_CACHE_DIR"] = folder
+        config.add_cleanup(lambda: shutil.rmtree(folder, ignore_errors=True))
 
 
 def pytest_collection_modifyitems(config, items):
