@@ -146,7 +146,10 @@ def _package_digest(cls) -> str:
     for path in files:
         digest.update(path.relative_to(root).as_posix().encode() + b"\0")
         digest.update(path.read_bytes() + b"\0")
-    if not files:  # not imported from a folder (a zip, say): the modules' own sources
+    archive = getattr(getattr(top, "__spec__", None), "loader", None)
+    if not files and getattr(archive, "archive", None):  # imported from a zip (a built FMU's)
+        files = _zipped_digest(digest, archive.archive, getattr(archive, "prefix", "") + top_name)
+    if not files:  # neither: the modules' own sources
         for name in sorted(n for n in sys.modules if n == top_name or n.startswith(top_name + ".")):
             spec = getattr(sys.modules[name], "__spec__", None)
             loader = getattr(spec, "loader", None)
@@ -155,6 +158,24 @@ def _package_digest(cls) -> str:
             except (AttributeError, TypeError, OSError):
                 digest.update(name.encode() + b"\0")  # a module without a source of its own
     return digest.hexdigest()[:16]
+
+
+def _zipped_digest(digest, archive: str, package: str) -> int:
+    """Digest every .py under ``package`` in the zip ``archive`` as the folder's would be (its
+    path below the package, its bytes); returns how many."""
+    import zipfile
+
+    prefix = package.replace("\\", "/").rstrip("/") + "/"
+    try:
+        with zipfile.ZipFile(archive) as z:
+            names = sorted((Path(n[len(prefix):]), n) for n in z.namelist()
+                           if n.startswith(prefix) and n.endswith(".py"))
+            for relative, name in names:
+                digest.update(relative.as_posix().encode() + b"\0")
+                digest.update(z.read(name) + b"\0")
+    except (OSError, zipfile.BadZipFile):
+        return 0
+    return len(names)
 
 
 def state_header(cls) -> dict:

@@ -74,8 +74,14 @@ def fmu_path(block: str, directory: Path = DEFAULT_DIR) -> Path:
 # garbage collector when a non-Python host finalises the interpreter, which then frees the dict
 # twice.  Our library (fmus/native/) imports the module once and runs nothing again; the one
 # reference the stub then takes is on a dict that ``sys.modules`` keeps anyway.
-STUB = '''"""pythonfmu entry point of the {block} FMU; the slave is {core}/{block}/{script} (fmus/{block}/{script})."""
+STUB = '''"""pythonfmu entry point of the {block} FMU; the slave is {core}/{block}/{script} (fmus/{block}/{script}), in {archive}."""
 import ctypes as _ctypes
+import os as _os
+import sys as _sys
+
+_PACKAGES = _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), "{archive}")
+if _PACKAGES not in _sys.path:  # the FMU's packages, imported from their zip (orchestrator/fmu_python.py)
+    _sys.path.insert(0, _PACKAGES)
 
 from {core}.{block}.{module} import {cls}
 
@@ -175,12 +181,14 @@ def _build_one(block: str, directory: Path, lib: Path | None) -> Path:
         _stage_core(core, block, script)
         staged = Path(tmp) / script.name
         staged.write_text(STUB.format(core=core.name, block=block, script=script.name,
-                                      module=script.stem, cls=slave_class_name(script)))
+                                      module=script.stem, cls=slave_class_name(script),
+                                      archive=fmu_python.archive_name(script.stem)))
         fmu = Path(FmuBuilder.build_FMU(staged, dest=Path(made) / dest.name,
                                         project_files=[core]))
         if lib is not None:
             export_library.install(fmu, lib)
         fmu_python.prune(fmu)  # only the modules the block imports (fmu_python.py)
+        fmu_python.pack(fmu)  # ... in one zip: a host extracts ~10 files, not ~100
         fmu_bytecode.add(fmu)  # no compiling at every run in the host (fmu_bytecode.py)
         osp_model.add(fmu)  # units and variable groups for OSP tools (osp_model.py)
         problems = validate_fmu(str(fmu))

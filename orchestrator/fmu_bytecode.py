@@ -7,7 +7,9 @@ start on this machine; measured in docs/performance.md).  Here each ``resources/
 ``__pycache__/<name>.<tag>.pyc`` next to it, as *checked-hash* pycs (PEP 552): the interpreter
 hashes the source and uses the pyc only if it was compiled from exactly that source, whatever
 the files' modification times after extraction (zip extraction does not keep them).  A host
-Python of another version (another cache tag) ignores them and compiles as before.
+Python of another version (another cache tag) ignores them and compiles as before.  The
+packages an FMU imports from a zip of their own (``orchestrator/fmu_python.py``) carry theirs
+inside it, as ``<name>.pyc`` next to ``<name>.py`` (where zipimport looks): ``checked_pyc``.
 """
 from __future__ import annotations
 
@@ -17,6 +19,16 @@ import tempfile
 from pathlib import Path, PurePosixPath
 
 from . import fmu_archive
+
+
+def checked_pyc(source: bytes, name: str) -> bytes:
+    """The checked-hash pyc of ``source``, compiled as the module file ``name``."""
+    with tempfile.TemporaryDirectory(prefix="drifters_pyc_") as work:
+        src, pyc = Path(work) / "source.py", Path(work) / "source.pyc"
+        src.write_bytes(source)
+        py_compile.compile(str(src), cfile=str(pyc), dfile=name, doraise=True,
+                           invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
+        return pyc.read_bytes()
 
 
 def add(fmu: Path) -> int:

@@ -8,13 +8,20 @@ imports too, so ``prune`` leaves out every module no import statement reachable 
 script names (any import, at module level or inside a function: a module left out is one
 nothing can import), and pythonfmu's ``__init__`` without its builder's import.  fmus/ imports
 nothing by computed name (tests/test_architecture.py), so the import statements are all there is.
+
+``pack`` then puts the packages the slave script imports (the block's ``drifters_<block>_core``
+and pythonfmu's runtime) into one zip, ``resources/<script>.zip``, which the script puts on
+``sys.path`` (zipimport): a host extracts ~10 files per FMU instead of ~60-100, and removes as
+few.  Each module's checked-hash pyc lies next to its source in the zip (``fmu_bytecode``).
 """
 from __future__ import annotations
 
 import ast
+import io
+import zipfile
 from pathlib import PurePosixPath
 
-from . import fmu_archive
+from . import fmu_archive, fmu_bytecode
 
 #: pythonfmu's modules only a builder runs (its command line, the FMU and CSV builders)
 BUILDER_ONLY = frozenset({"pythonfmu.builder", "pythonfmu.csvbuilder", "pythonfmu.deploy",
@@ -107,3 +114,36 @@ def _cache_of_dropped(member: str, paths: dict, kept: set) -> bool:
         return False
     source = str(path.parent.parent / (path.name.split(".")[0] + ".py"))
     return source in paths and paths[source] not in kept
+
+
+def archive_name(script_module: str) -> str:
+    """The zip of an FMU's packages, in resources/ next to the slave script."""
+    return f"{script_module}.zip"
+
+
+def pack(fmu) -> int:
+    """Move every Python package under ``resources/`` (not the slave script beside them) into
+    ``resources/<script>.zip`` with a checked-hash pyc next to each source; returns how many
+    modules it holds."""
+    with fmu_archive.rewritten(fmu) as (src, dst):
+        script = src.read("resources/slavemodule.txt").decode().strip()
+        packed, inner = io.BytesIO(), 0
+        name = archive_name(script)
+        with zipfile.ZipFile(packed, "w", zipfile.ZIP_STORED) as z:
+            for info in src.infolist():
+                path = PurePosixPath(info.filename)
+                in_package = path.parts[:1] == ("resources",) and len(path.parts) > 2
+                if not in_package:
+                    dst.writestr(info, src.read(info))
+                elif "__pycache__" in path.parts:
+                    continue  # compiled again, into the zip
+                else:
+                    member = str(PurePosixPath(*path.parts[1:]))
+                    data = src.read(info)
+                    z.writestr(member, data)
+                    if path.suffix == ".py":
+                        z.writestr(member[:-3] + ".pyc",
+                                   fmu_bytecode.checked_pyc(data, f"{name}/{member}"))
+                        inner += 1
+        dst.writestr(f"resources/{name}", packed.getvalue())
+    return inner

@@ -3,6 +3,7 @@ full validation (orchestrator/validated.py), and compiled bytecode (orchestrator
 from __future__ import annotations
 
 import importlib.util
+import io
 import subprocess
 import sys
 import zipfile
@@ -45,27 +46,41 @@ def test_a_record_does_not_cover_a_changed_description(fmus, tmp_path):
     assert contract.check(ours, "wave_field") == []
 
 
+def _checked_pyc_of(pyc: bytes, source: bytes, name: str) -> None:
+    assert pyc[:4] == importlib.util.MAGIC_NUMBER, name
+    assert int.from_bytes(pyc[4:8], "little") == 0b11, name  # hash-based, checked
+    assert pyc[8:16] == importlib.util.source_hash(source), name
+
+
 def test_every_python_source_in_an_fmu_has_a_checked_hash_pyc_of_exactly_that_source(fmus):
+    """The slave script's in __pycache__ beside it; the packages' in their zip, each next to its
+    source (where zipimport looks)."""
     for fmu in fmus.values():
         with zipfile.ZipFile(fmu) as z:
             names = set(z.namelist())
-            sources = [n for n in names if n.startswith("resources/") and n.endswith(".py")]
-            assert len(sources) > 20, fmu  # the model package, the slave base, pythonfmu's runtime
-            for name in sources:
-                pyc = z.read(importlib.util.cache_from_source(name))
-                assert pyc[:4] == importlib.util.MAGIC_NUMBER, name
-                assert int.from_bytes(pyc[4:8], "little") == 0b11, name  # hash-based, checked
-                assert pyc[8:16] == importlib.util.source_hash(z.read(name)), name
+            scripts = [n for n in names if n.startswith("resources/") and n.endswith(".py")]
+            assert scripts == [f"resources/drifters_{fmu.stem}.py"], scripts
+            _checked_pyc_of(z.read(importlib.util.cache_from_source(scripts[0])),
+                            z.read(scripts[0]), scripts[0])
+            with zipfile.ZipFile(io.BytesIO(z.read(f"resources/drifters_{fmu.stem}.zip"))) as p:
+                packed = set(p.namelist())
+                sources = [n for n in packed if n.endswith(".py")]
+                # the block's model modules, the slave base, pythonfmu's runtime
+                assert len(sources) > 20, fmu
+                for name in sources:
+                    _checked_pyc_of(p.read(name[:-3] + ".pyc"), p.read(name), name)
 
 
 HOST = """
-import importlib._bootstrap_external as be, sys
+import importlib._bootstrap_external as be, sys, zipimport
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 compiled = []
 original = be.SourceLoader.source_to_code
 be.SourceLoader.source_to_code = lambda self, data, path, *a, **k: (
     compiled.append(path), original(self, data, path, *a, **k))[1]
+from_zip = zipimport._compile_source  # what zipimport compiles (a source without a valid pyc)
+zipimport._compile_source = lambda path, source: (compiled.append(path), from_zip(path, source))[1]
 for path in sys.argv[1:]:
     md = read_model_description(path)
     s = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), instanceName="a",
@@ -75,7 +90,7 @@ for path in sys.argv[1:]:
     s.enterInitializationMode()
     s.exitInitializationMode()
     s.doStep(0.0, 0.1)
-print(sum("/resources/" in p for p in compiled))
+print(sum("/resources/" in p for p in compiled), len([m for m in sys.modules if "_core" in m]))
 """
 
 
@@ -85,4 +100,5 @@ def test_a_host_compiles_none_of_an_fmus_modules(fmus):
     res = subprocess.run([sys.executable, "-c", HOST, *map(str, fmus.values())],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
-    assert res.stdout.split()[-1] == "0", res.stdout
+    compiled, imported = map(int, res.stdout.split()[-2:])
+    assert compiled == 0 and imported > 30, res.stdout  # the FMUs' modules, none compiled

@@ -1,6 +1,7 @@
 """A block's FMU state names the build that made it: two builds differing in one line of the
 slave refuse each other's state, the same build takes it, and the digest is of the files the FMU
 was imported from even when its extracted folder is gone (a second run in one process)."""
+import io
 import json
 import subprocess
 import sys
@@ -21,20 +22,31 @@ def _run(action, fmu, state, *flags):
 
 
 def _one_line_changed(src: Path, dest: Path) -> Path:
-    """``src`` with one comment line added to its slave script (its stale pyc dropped)."""
+    """``src`` with one comment line added to its slave (in the zip of the FMU's packages,
+    orchestrator/fmu_python.py; its stale pyc dropped)."""
+    packages = f"resources/drifters_{src.stem}.zip"
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
-        scripts = [n for n in zin.namelist() if n.startswith("resources/") and
-                   n.endswith(f"/drifters_{src.stem}.py") and "_core/" in n]
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == packages:
+                data = _changed_slave(data, src.stem)
+            zout.writestr(item, data)
+    return dest
+
+
+def _changed_slave(packed: bytes, block: str) -> bytes:
+    out = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(packed)) as zin, zipfile.ZipFile(out, "w") as zout:
+        scripts = [n for n in zin.namelist() if n.endswith(f"/drifters_{block}.py") and "_core/" in n]
         assert len(scripts) == 1, scripts
         for item in zin.infolist():
             data = zin.read(item.filename)
             if item.filename == scripts[0]:
                 data += b"# another build\n"
-            elif item.filename.endswith(".pyc") and Path(item.filename).name.startswith(
-                    f"drifters_{src.stem}."):
+            elif item.filename == scripts[0][:-3] + ".pyc":
                 continue
             zout.writestr(item, data)
-    return dest
+    return out.getvalue()
 
 
 @pytest.fixture(scope="module")

@@ -2,6 +2,7 @@
 pythonfmu's runtime without its builder, and nothing it could ever need left out."""
 from __future__ import annotations
 
+import io
 import subprocess
 import sys
 import zipfile
@@ -44,8 +45,12 @@ def test_pythonfmus_init_loses_exactly_its_builders_import():
 
 
 def _python(fmu) -> set[str]:
+    """Every Python source the FMU carries, those in its packages' zip as resources/<name>."""
     with zipfile.ZipFile(fmu) as z:
-        return {n for n in z.namelist() if n.startswith("resources/") and n.endswith(".py")}
+        names = {n for n in z.namelist() if n.startswith("resources/") and n.endswith(".py")}
+        with zipfile.ZipFile(io.BytesIO(z.read(f"resources/drifters_{fmu.stem}.zip"))) as p:
+            names |= {f"resources/{n}" for n in p.namelist() if n.endswith(".py")}
+    return names
 
 
 def test_a_built_fmu_carries_no_builder_and_only_its_blocks_model(fmus):
@@ -78,7 +83,7 @@ for path in sys.argv[1:]:
     s.doStep(0.0, 0.1)
     s.terminate()
 import pythonfmu
-print("/resources/pythonfmu/" in pythonfmu.__file__,
+print("/resources/drifters_" in pythonfmu.__file__ and ".zip/pythonfmu/" in pythonfmu.__file__,
       "pythonfmu.builder" in sys.modules, "argparse" in sys.modules)
 """
 
@@ -90,3 +95,24 @@ def test_the_fmus_run_on_their_own_pythonfmu_runtime(fmus):
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert res.stdout.split()[-3:] == ["True", "False", "False"], res.stdout
+
+
+STUB_AGAIN = """
+import sys
+sys.path.insert(0, sys.argv[1] + "/resources")
+module = __import__(sys.argv[2])
+exec(compile(open(module.__file__).read(), module.__file__, "exec"), vars(module))  # pythonfmu's
+print(sum(p.endswith(sys.argv[2] + ".zip") for p in sys.path))                    # binary does
+"""
+
+
+def test_a_host_extracts_a_handful_of_files_and_the_script_adds_its_zip_once(fmus, tmp_path):
+    for block, fmu in fmus.items():
+        with zipfile.ZipFile(fmu) as z:
+            assert len(z.namelist()) <= 10, z.namelist()  # was 57-113
+            z.extractall(tmp_path / block)
+        script = f"drifters_{block}"
+        res = subprocess.run([sys.executable, "-c", STUB_AGAIN, str(tmp_path / block), script],
+                             capture_output=True, text=True, timeout=120)
+        assert res.returncode == 0, res.stderr
+        assert res.stdout.split()[-1] == "1", res.stdout
