@@ -37,7 +37,7 @@ import tempfile
 import threading
 from pathlib import Path
 
-from . import export_library, fmu_archive, fmu_bytecode, fmu_python, osp_model, validated
+from . import export_library, fmu_archive, validated
 
 log = logging.getLogger("drifters.build")
 ROOT = Path(__file__).resolve().parents[1]
@@ -172,6 +172,8 @@ def _build_one(block: str, directory: Path, lib: Path | None) -> Path:
     from fmpy.validation import validate_fmu
     from pythonfmu.builder import FmuBuilder
 
+    from . import fmu_bytecode, fmu_python, osp_model
+
     script = slave_script(block)
     dest = fmu_path(block, directory)
     log.info("building %s", dest)
@@ -203,12 +205,14 @@ def _build_one(block: str, directory: Path, lib: Path | None) -> Path:
     return dest
 
 
+#: the modules that write into every FMU (a run imports none but export_library: a build does)
+_BUILDERS = tuple(Path(__file__).with_name(f"{name}.py")
+                  for name in ("export_library", "fmu_bytecode", "fmu_python", "osp_model"))
+
+
 def _stale(block: str, directory: Path, fmi: int = 2) -> bool:
     path = fmu_path(block, directory)
-    sources = _sources(block) + [Path(__file__), Path(export_library.__file__),
-                                 *export_library.sources(), Path(fmu_bytecode.__file__),
-                                 Path(fmu_python.__file__),
-                                 Path(osp_model.__file__)]
+    sources = _sources(block) + [Path(__file__), *_BUILDERS, *export_library.sources()]
     if fmi == 3:
         from . import fmi3_build
 
