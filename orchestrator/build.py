@@ -210,16 +210,30 @@ _BUILDERS = tuple(Path(__file__).with_name(f"{name}.py")
                   for name in ("export_library", "fmu_bytecode", "fmu_python", "osp_model"))
 
 
-def _stale(block: str, directory: Path, fmi: int = 2) -> bool:
+def _newest_shared() -> float:
+    """The newest modification time of what every block's FMU is made of or by: the model, the
+    slave base, the build's own modules and our library's sources (``_sources`` less the
+    block's own two files, and the builders)."""
+    model = (p for p in MODEL.rglob("*.py") if "__pycache__" not in p.parts)
+    return max(f.stat().st_mtime for f in (FMU_SOURCES / "__init__.py", SLAVE_BASE, *model,
+                                           Path(__file__), *_BUILDERS,
+                                           *export_library.sources()))
+
+
+def _stale(block: str, directory: Path, fmi: int = 2, shared: float | None = None) -> bool:
+    """The block's FMU in ``directory`` is missing or older than a file it is made of or by
+    (``shared``: ``_newest_shared()``, worked out once for several blocks)."""
     path = fmu_path(block, directory)
-    sources = _sources(block) + [Path(__file__), *_BUILDERS, *export_library.sources()]
+    own = (FMU_SOURCES / block / "__init__.py", slave_script(block))
+    newest = max(_newest_shared() if shared is None else shared, *(f.stat().st_mtime for f in own))
     if fmi == 3:
         from . import fmi3_build
 
-        if _stale(block, DEFAULT_DIR):
+        if _stale(block, DEFAULT_DIR, shared=shared):
             return True
-        sources += [fmu_path(block, DEFAULT_DIR), *fmi3_build.sources()]
-    return not path.exists() or path.stat().st_mtime < max(f.stat().st_mtime for f in sources)
+        newest = max(newest, *(f.stat().st_mtime
+                               for f in (fmu_path(block, DEFAULT_DIR), *fmi3_build.sources())))
+    return not path.exists() or path.stat().st_mtime < newest
 
 
 def fmi_version_of(directory: Path) -> int:
@@ -241,7 +255,8 @@ def ensure_built(directory: Path = DEFAULT_DIR, blocks=tuple(BLOCKS)) -> dict[st
     folder (``fmi_version_of``); returns block -> path."""
     directory = Path(directory)
     fmi = fmi_version_of(directory)
-    if any(_stale(b, directory, fmi) for b in blocks):
+    shared = _newest_shared()
+    if any(_stale(b, directory, fmi, shared) for b in blocks):
         with _locked(directory):  # again under the lock: another process may have built them
             stale = [b for b in blocks if _stale(b, directory, fmi)]
             if stale:

@@ -102,3 +102,34 @@ def test_a_host_compiles_none_of_an_fmus_modules(fmus):
     assert res.returncode == 0, res.stderr
     compiled, imported = map(int, res.stdout.split()[-2:])
     assert compiled == 0 and imported > 30, res.stdout  # the FMUs' modules, none compiled
+
+
+def test_a_block_is_stale_when_a_file_it_is_made_of_or_by_is_newer(tmp_path):
+    """The model, the slave base and the build's own modules count for every block (worked out
+    once per check); a block's own slave only for that block."""
+    import os
+
+    from orchestrator import build
+
+    shared = build._newest_shared()
+    assert shared >= max(p.stat().st_mtime for p in build._sources("drifter")[:-2])
+    own = {b: build.slave_script(b).stat().st_mtime for b in build.BLOCKS}
+
+    def made_at(block, t):
+        path = build.fmu_path(block, tmp_path)
+        path.write_bytes(b"")
+        os.utime(path, (t, t))
+
+    fresh = max(shared, *own.values()) + 10
+    for block in build.BLOCKS:
+        made_at(block, fresh)
+    assert not any(build._stale(b, tmp_path) for b in build.BLOCKS)
+    made_at("drifter", shared - 1)  # older than the newest shared file: stale
+    assert [b for b in build.BLOCKS if build._stale(b, tmp_path)] == ["drifter"]
+    made_at("drifter", fresh)
+    made_at("controller", own["controller"] - 1)  # older than its own slave only
+    if own["controller"] - 1 > shared:
+        assert [b for b in build.BLOCKS if build._stale(b, tmp_path, 2, shared)] == ["controller"]
+    assert build._stale("controller", tmp_path)
+    build.fmu_path("wave_field", tmp_path).unlink()  # missing
+    assert build._stale("wave_field", tmp_path)
