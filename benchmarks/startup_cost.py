@@ -18,6 +18,8 @@ Each checkout's bytecode is compiled first (as ``benchmarks/run.py`` does): an i
 has it and a first run writes it, but a shell with PYTHONDONTWRITEBYTECODE set (this machine's)
 would otherwise compile the ~60 package modules a run imports in every process, a cost no
 user's second run pays (the FMUs carry their own bytecode, ``orchestrator/fmu_bytecode.py``).
+Then one untimed one-step process per checkout finds what a first run leaves behind (its FMUs
+built, the model descriptions' cache written, ``orchestrator/description_cache.py``).
 """
 from __future__ import annotations
 
@@ -126,6 +128,9 @@ def main(argv=None) -> int:
     for d in dirs:
         for package in ("orchestrator", "fmus"):
             compileall.compile_dir(str(pathlib.Path(d) / package), quiet=1)
+        # one untimed process: what a user's second run finds (a build of stale FMUs, the
+        # model descriptions' cache, orchestrator/description_cache.py, where the code has one)
+        ours(d, args.mission, [f"simulation.stop_time={h!r}"])
     rows = {d: {"full": [], "one step": []} for d in dirs}
     ecos = {"full": [], "one step": []}
     with tempfile.TemporaryDirectory(prefix="startup_cost_") as tmp:

@@ -35,6 +35,7 @@ import logging
 import shutil
 import tempfile
 import threading
+import zipfile
 from pathlib import Path
 
 from . import export_library, fmu_archive, validated
@@ -172,7 +173,7 @@ def _build_one(block: str, directory: Path, lib: Path | None) -> Path:
     from fmpy.validation import validate_fmu
     from pythonfmu.builder import FmuBuilder
 
-    from . import fmu_bytecode, fmu_python, osp_model
+    from . import description_cache, fmu_bytecode, fmu_python, osp_model
 
     script = slave_script(block)
     dest = fmu_path(block, directory)
@@ -197,6 +198,8 @@ def _build_one(block: str, directory: Path, lib: Path | None) -> Path:
         if problems:
             raise RuntimeError(f"{dest}: fmpy validation: {'; '.join(problems)}")
         validated.record(fmu)  # the check before a run can skip fmpy's validation
+        with zipfile.ZipFile(fmu) as z:  # ... and find fmpy's reading of the description kept
+            description_cache.read(z.read("modelDescription.xml"))
         # the FMU first: a record that does not match the FMU beside it only means a full check
         with fmu_archive.replacing(dest) as tmp_fmu:
             shutil.copyfile(fmu, tmp_fmu)

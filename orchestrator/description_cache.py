@@ -6,7 +6,8 @@ it), while loading the same objects pickled takes ~2 ms.  An entry is named by a
 description's bytes and of the versions of what made it (fmpy, numpy, Python), and holds that
 name again: it can only answer for exactly those bytes read by that fmpy, so it is never stale.
 The description is parsed from the very bytes its name is taken of (an in-memory zip holding
-only them), never from the file again.
+only them), never from the file again.  `drifters build` writes the entries of the FMUs it makes;
+any other FMU's is written by the first process that reads it.
 
 The folder is ``$DRIFTERS_CACHE_DIR``, else ``$XDG_CACHE_HOME/drifters/model-descriptions``,
 else ``~/.cache/drifters/model-descriptions``.  A missing, read-only or damaged cache only costs

@@ -105,3 +105,11 @@ def test_a_project_fmus_check_with_its_description_cached_needs_no_lxml(fmus, ca
             for _ in range(2)]
     assert all(r.returncode == 0 for r in runs), [r.stderr for r in runs]
     assert [r.stdout.split()[-1] for r in runs] == ["True", "False"]  # parsed, then cached
+
+
+def test_a_build_leaves_its_fmus_descriptions_in_the_cache(fmus):
+    """`drifters build` writes the entries of what it makes (here the session's cache folder,
+    tests/conftest.py): no run parses a project FMU's description."""
+    for fmu in fmus.values():
+        entry = description_cache.directory() / f"{description_cache.key(_xml(fmu))}.pickle"
+        assert entry.is_file(), fmu
