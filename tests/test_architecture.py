@@ -27,6 +27,17 @@ def test_nothing_in_fmus_imports_the_master_or_leaves_the_package_absolutely():
         assert not _imports(path) & {"orchestrator", "fmus"}, path
 
 
+def test_nothing_in_fmus_imports_by_a_computed_name():
+    """A built FMU carries only the modules its import statements reach
+    (orchestrator/fmu_python.py): an import by a computed name would find its module left out."""
+    for path in FMUS.rglob("*.py"):
+        tree = ast.parse(path.read_text())
+        names = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
+        attributes = {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
+        assert "__import__" not in names | attributes, path
+        assert "import_module" not in attributes and "importlib" not in _imports(path), path
+
+
 def test_the_model_needs_numpy_and_the_standard_library_only():
     allowed = {"numpy", "math", "array", "collections", "dataclasses", "__future__", "typing",
                "hashlib", "struct"}  # the link's counter-based draws (fmus/model/link.py)
