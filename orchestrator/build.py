@@ -35,9 +35,10 @@ import logging
 import shutil
 import tempfile
 import threading
+import zipfile
 from pathlib import Path
 
-from . import export_library, fmu_archive, fmu_bytecode, osp_model, validated
+from . import export_library, fmu_archive, validated
 
 log = logging.getLogger("drifters.build")
 ROOT = Path(__file__).resolve().parents[1]
@@ -74,8 +75,14 @@ def fmu_path(block: str, directory: Path = DEFAULT_DIR) -> Path:
 # garbage collector when a non-Python host finalises the interpreter, which then frees the dict
 # twice.  Our library (fmus/native/) imports the module once and runs nothing again; the one
 # reference the stub then takes is on a dict that ``sys.modules`` keeps anyway.
-STUB = '''"""pythonfmu entry point of the {block} FMU; the slave is {core}/{block}/{script} (fmus/{block}/{script})."""
+STUB = '''"""pythonfmu entry point of the {block} FMU; the slave is {core}/{block}/{script} (fmus/{block}/{script}), in {archive}."""
 import ctypes as _ctypes
+import os as _os
+import sys as _sys
+
+_PACKAGES = _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), "{archive}")
+if _PACKAGES not in _sys.path:  # the FMU's packages, imported from their zip (orchestrator/fmu_python.py)
+    _sys.path.insert(0, _PACKAGES)
 
 from {core}.{block}.{module} import {cls}
 
@@ -166,6 +173,8 @@ def _build_one(block: str, directory: Path, lib: Path | None) -> Path:
     from fmpy.validation import validate_fmu
     from pythonfmu.builder import FmuBuilder
 
+    from . import description_cache, fmu_bytecode, fmu_python, osp_model
+
     script = slave_script(block)
     dest = fmu_path(block, directory)
     log.info("building %s", dest)
@@ -175,17 +184,22 @@ def _build_one(block: str, directory: Path, lib: Path | None) -> Path:
         _stage_core(core, block, script)
         staged = Path(tmp) / script.name
         staged.write_text(STUB.format(core=core.name, block=block, script=script.name,
-                                      module=script.stem, cls=slave_class_name(script)))
+                                      module=script.stem, cls=slave_class_name(script),
+                                      archive=fmu_python.archive_name(script.stem)))
         fmu = Path(FmuBuilder.build_FMU(staged, dest=Path(made) / dest.name,
                                         project_files=[core]))
         if lib is not None:
             export_library.install(fmu, lib)
+        fmu_python.prune(fmu)  # only the modules the block imports (fmu_python.py)
+        fmu_python.pack(fmu)  # ... in one zip: a host extracts ~10 files, not ~100
         fmu_bytecode.add(fmu)  # no compiling at every run in the host (fmu_bytecode.py)
         osp_model.add(fmu)  # units and variable groups for OSP tools (osp_model.py)
         problems = validate_fmu(str(fmu))
         if problems:
             raise RuntimeError(f"{dest}: fmpy validation: {'; '.join(problems)}")
         validated.record(fmu)  # the check before a run can skip fmpy's validation
+        with zipfile.ZipFile(fmu) as z:  # ... and find fmpy's reading of the description kept
+            description_cache.read(z.read("modelDescription.xml"))
         # the FMU first: a record that does not match the FMU beside it only means a full check
         with fmu_archive.replacing(dest) as tmp_fmu:
             shutil.copyfile(fmu, tmp_fmu)
@@ -194,18 +208,35 @@ def _build_one(block: str, directory: Path, lib: Path | None) -> Path:
     return dest
 
 
-def _stale(block: str, directory: Path, fmi: int = 2) -> bool:
+#: the modules that write into every FMU (a run imports none but export_library: a build does)
+_BUILDERS = tuple(Path(__file__).with_name(f"{name}.py")
+                  for name in ("export_library", "fmu_bytecode", "fmu_python", "osp_model"))
+
+
+def _newest_shared() -> float:
+    """The newest modification time of what every block's FMU is made of or by: the model, the
+    slave base, the build's own modules and our library's sources (``_sources`` less the
+    block's own two files, and the builders)."""
+    model = (p for p in MODEL.rglob("*.py") if "__pycache__" not in p.parts)
+    return max(f.stat().st_mtime for f in (FMU_SOURCES / "__init__.py", SLAVE_BASE, *model,
+                                           Path(__file__), *_BUILDERS,
+                                           *export_library.sources()))
+
+
+def _stale(block: str, directory: Path, fmi: int = 2, shared: float | None = None) -> bool:
+    """The block's FMU in ``directory`` is missing or older than a file it is made of or by
+    (``shared``: ``_newest_shared()``, worked out once for several blocks)."""
     path = fmu_path(block, directory)
-    sources = _sources(block) + [Path(__file__), Path(export_library.__file__),
-                                 *export_library.sources(), Path(fmu_bytecode.__file__),
-                                 Path(osp_model.__file__)]
+    own = (FMU_SOURCES / block / "__init__.py", slave_script(block))
+    newest = max(_newest_shared() if shared is None else shared, *(f.stat().st_mtime for f in own))
     if fmi == 3:
         from . import fmi3_build
 
-        if _stale(block, DEFAULT_DIR):
+        if _stale(block, DEFAULT_DIR, shared=shared):
             return True
-        sources += [fmu_path(block, DEFAULT_DIR), *fmi3_build.sources()]
-    return not path.exists() or path.stat().st_mtime < max(f.stat().st_mtime for f in sources)
+        newest = max(newest, *(f.stat().st_mtime
+                               for f in (fmu_path(block, DEFAULT_DIR), *fmi3_build.sources())))
+    return not path.exists() or path.stat().st_mtime < newest
 
 
 def fmi_version_of(directory: Path) -> int:
@@ -227,7 +258,8 @@ def ensure_built(directory: Path = DEFAULT_DIR, blocks=tuple(BLOCKS)) -> dict[st
     folder (``fmi_version_of``); returns block -> path."""
     directory = Path(directory)
     fmi = fmi_version_of(directory)
-    if any(_stale(b, directory, fmi) for b in blocks):
+    shared = _newest_shared()
+    if any(_stale(b, directory, fmi, shared) for b in blocks):
         with _locked(directory):  # again under the lock: another process may have built them
             stale = [b for b in blocks if _stale(b, directory, fmi)]
             if stale:
