@@ -157,13 +157,14 @@ class Results:
 
 
 class PhaseTracker:
-    """Phase times, the meeting point and the surfacing, updated record by record.
+    """Phase times, the meeting point and the surfacing, updated a block of records at a time.
 
     O(drifters) memory whatever the run's length, so a streamed run (or a sweep that keeps no
     records) reports them exactly.  ``meeting`` is the fleet (mean x, z and spread) at the first
     record from which the spread stays below ``tolerance`` until every drifter has begun to rise
     (the rise moves them with the surface flow) or the run ends; None while the fleet has not
-    met.  Its ``t`` is the run's ``t_rendezvous_s``.
+    met.  Its ``t`` is the run's ``t_rendezvous_s``.  The recorder hands it each chunk of
+    records as it flushes them (``update``): a few numpy calls per chunk, not per record.
     """
 
     def __init__(self, n: int, tolerance: float):
@@ -176,23 +177,60 @@ class PhaseTracker:
 
     @staticmethod
     def _point(t, x, z) -> dict:
+        x, z = np.ascontiguousarray(x), np.ascontiguousarray(z)  # a record's row, as recorded
         return {"t": float(t), "x": float(np.mean(x)), "z": float(np.mean(z)),
                 "spread_m": float(np.max(x) - np.min(x))}
 
     def __call__(self, t: float, x, z, phase) -> None:
-        for p, entered in self.entered.items():
-            entered |= phase == p
-            gone = entered & np.isnan(self.left[p]) & ((phase > p) | (phase == FAILED))
-            self.left[p][gone] = t
+        """One record: its time, then x, z and phase per drifter."""
+        self.update(np.array([t], dtype=float), np.asarray(x)[None], np.asarray(z)[None],
+                    np.asarray(phase)[None])
+
+    def update(self, t, x, z, phase) -> None:
+        """Records in order: ``t`` (records,), ``x``, ``z``, ``phase`` (records, drifters)."""
+        if not len(t):
+            return
+        # a record whose phases equal the record's before changes neither `entered` nor `left`
+        # (both were brought up to date for those phases then): only the changes are looked at
+        changes = np.concatenate(([True], (phase[1:] != phase[:-1]).any(axis=1)))
+        for r in np.flatnonzero(changes).tolist():
+            row = phase[r]
+            for p, entered in self.entered.items():
+                entered |= row == p
+                gone = entered & np.isnan(self.left[p]) & ((row > p) | (row == FAILED))
+                self.left[p][gone] = t[r]
         if not self._rising:
-            if np.all(phase >= SURFACE) and self.meeting is not None:
-                self._rising = True
-            elif not np.max(x) - np.min(x) < self.tolerance:  # apart (or NaN): not met yet
+            self._meet(t, x, z, phase)
+        if self.surfaced is None:
+            done = np.flatnonzero((phase == DONE).all(axis=1))
+            if done.size:
+                r = done[0]
+                self.surfaced = self._point(t[r], x[r], z[r])
+
+    def _meet(self, t, x, z, phase) -> None:
+        """Record by record until the fleet rises: every drifter rising (having met) -> rising;
+        apart (or NaN) -> not met; close while not met -> met there.  From one change to the
+        next, not through every record."""
+        close = (x.max(axis=1) - x.min(axis=1)) < self.tolerance
+        risen = (phase >= SURFACE).all(axis=1)
+        r, m = 0, len(t)
+        while r < m:
+            if self.meeting is None:  # (rising does not count before a meeting)
+                ahead = np.flatnonzero(close[r:])
+                if not ahead.size:
+                    return
+                r += int(ahead[0])
+                self.meeting = self._point(t[r], x[r], z[r])
+            else:
+                ahead = np.flatnonzero(risen[r:] | ~close[r:])
+                if not ahead.size:
+                    return
+                r += int(ahead[0])
+                if risen[r]:
+                    self._rising = True
+                    return
                 self.meeting = None
-            elif self.meeting is None:
-                self.meeting = self._point(t, x, z)
-        if self.surfaced is None and np.all(phase == DONE):
-            self.surfaced = self._point(t, x, z)
+            r += 1
 
     def phase_ends(self) -> dict:
         """Per phase: when the last drifter that was in it left it (None if one never left)."""

@@ -2,7 +2,9 @@
 
 Records fill a small chunk (``CHUNK_ROWS`` rows, the CSV's column order: t, then x z v u w e of
 each drifter); a full chunk goes to the sinks (files, appended) and is reused.  For the summary it
-keeps two floats per record (time, spread), so ``t_rendezvous_s`` is exact however long the run.
+keeps two floats per record (time, spread) and hands every chunk to the phase tracker
+(``results.PhaseTracker``), so ``t_rendezvous_s`` and the phase times are exact however long the
+run.
 The records themselves stay in memory all (``keep="all"``: library use and tests), decimated to a
 byte budget (``keep=<bytes>``: every 2^k-th record and the last, for a streamed run's plots), or
 not at all (``keep=None``: sweeps).  ``close`` writes the last partial chunk, so a run stopped by
@@ -76,7 +78,6 @@ class Recorder:
         for signal in (*ESTIMATES, *ENERGY):
             if signal in values:
                 self._last_estimates[signal] = np.array(values[signal], dtype=float)
-        self.track(t, values["x"], values["z"], np.asarray(values["phase"]))
         self._fill += 1
         if self._fill == len(self._chunk) or \
                 time.monotonic() - self._flushed_at >= self.flush_s:
@@ -96,6 +97,8 @@ class Recorder:
         block = self._chunk[:m]
         self._fill = 0  # even if a sink fails: never write the same rows twice
         x = block[:, self._columns[0]]
+        self.track.update(block[:, 0], x, block[:, self._columns[1]],
+                          block[:, self._columns[SIGNALS.index("phase")]])
         self._t.append(block[:, 0].copy())
         self._spread.append(x.max(axis=1) - x.min(axis=1))
         self._last = block[-1].copy()
