@@ -8,11 +8,13 @@ made only when due, typed_calls.py), the FMU files and instances (fmu_images.py)
 behind ``on_record(t, values)`` (the run driver and its recorder, driver.py) and manipulators
 (``manipulate``: an instance's calls routed through a function).
 
-The hot loop (``_run_phases``) makes one ctypes call per (instance, phase) and type with every
-argument prebuilt as a ctypes object, or, where every call of a phase is a plain FMI 2.0 one,
-one ctypes call for the whole phase (phase_calls.py: the same calls made by one C function),
-copies connected values with one numpy gather per ``set`` phase, and does no dict lookup or
-object creation.  It calls the FMI functions through a
+The hot loop makes, where the calls are plain FMI 2.0 ones, one ctypes call for the schedule up
+to the record point and one for the rest (``_run_program``: phase_calls.py's C loop makes the
+calls, copies the connected values, checks that every value is finite and whether a phase's
+Integer and Boolean calls are due, and hands over to Python only for those); otherwise
+(``_run_phases``) one ctypes call per (instance, phase) and type with every argument prebuilt
+as a ctypes object, or one for a whole phase, with one numpy gather per ``set`` phase, and no
+dict lookup or object creation.  It calls the FMI functions through a
 ``ctypes.PyDLL`` view of each library, without ``argtypes``: no per-argument conversion, and the
 GIL stays held (our slaves are Python, so the pythonfmu wrapper would take it straight back).
 """
@@ -168,7 +170,8 @@ class Master:
         self._output_order, self.record_slots = plan.output_order, plan.record_slots
         self._typed_records = plan.typed_records
         self._t, self._h = plan.t, plan.h
-        self._epoch = [0]  # moves whenever typed values may have changed in ibuffer
+        # moves whenever typed values may have changed in ibuffer (an array: the C loop reads it)
+        self._epoch = np.zeros(1, dtype=np.int64)
         # the prologue reads every typed output, whatever the revisions say
         self._prologue = [p if p.typed is None or p.typed.guarded is None else p._replace(
             typed=p.typed._replace(guarded=None, always=tuple(range(len(p.typed.calls)))))
@@ -204,11 +207,59 @@ class Master:
         return self._islots.get((instance, var))
 
     def _split(self) -> None:
-        """The schedule up to the record point (``sample``) and after it (``advance``)."""
+        """The schedule up to the record point (``sample``) and after it (``advance``), each
+        also as one program for the C loop (``_program``)."""
         cut = self.system.record_after + 1
         self._before, self._after = self._schedule[:cut], self._schedule[cut:]
         ex = self.system.exchange_at if self.on_exchange is not None else 0
         self._ahead, self._before = self._before[:ex], self._before[ex:]
+        self._programs = None
+        if phase_calls.ops_runner() is not None:
+            self._programs = (self._program(self._ahead), self._program(self._before, True),
+                              self._program(self._after))
+
+    def _program(self, phases, finite: bool = False):
+        """``phases`` (and, with ``finite``, the check that every live value is finite) as one
+        ``phase_calls.Program`` and what each op is: ``(kind, phases, k, j)``, the op being a
+        "call" j of phase k, "typed": phase k's typed calls may be due, "phase": phase k made by
+        Python (a call that is not a plain FMI 2.0 one), "finite": a value is not finite; and
+        for each op the doSteps made before it."""
+        ops, where, keep = [], [], []
+        buf = self.buffer
+        for k, p in enumerate(phases):
+            made = phase_calls.entries(p.calls)
+            gather = p.gather
+            if made is None or (gather is not None
+                                and np.intersect1d(gather[0], gather[1]).size):
+                ops.append(phase_calls.stop_op())
+                where.append(("phase", k, None))
+            else:
+                if gather is not None:
+                    dst, src = (np.ascontiguousarray(a, dtype=np.intp) for a in gather)
+                    keep.append((dst, src))
+                    ops.append(phase_calls.gather_op(buf, dst, src))
+                    where.append(("gather", k, None))
+                for j, entry in enumerate(made):
+                    ops.append(phase_calls.call_op(entry))
+                    where.append(("call", k, j))
+                keep.append(p.calls)
+                if p.run_typed is not None:
+                    due = p.run_typed.due
+                    if due is None:
+                        ops.append(phase_calls.stop_op())
+                    elif due[0] == "epoch":
+                        ops.append(phase_calls.epoch_op(due[1], self._epoch))
+                    else:
+                        ops.append(phase_calls.changed_op(buf, *due[1:]))
+                    keep.append(due)
+                    where.append(("typed", k, None))
+        if finite:
+            ops.append(phase_calls.finite_op(buf, self._live_slots))
+            where.append(("finite", None, None))
+        steps = [0]  # doSteps made by the C loop before each op (a "phase" op counts its own)
+        for kind, k, _ in where:
+            steps.append(steps[-1] + (kind == "call" and phases[k].stepping))
+        return phase_calls.Program(ops, keep), tuple(where), tuple(phases), tuple(steps)
 
     def manipulate(self, instance: str, call: str, manipulator) -> int:
         """Route every ``call`` ("fmi2SetReal", "fmi2GetReal", "doStep", "fmi2GetInteger", ...)
@@ -284,6 +335,38 @@ class Master:
                     args = calls[batch[4].value][1]
             self._raise_failed(calls, who, args, stepping, t, status if exc is None else None, exc)
 
+    def _run_program(self, program, t: float) -> None:
+        """Run a program (``_program``) at communication point t (``self._t`` already holds t):
+        the C loop runs until an op needs Python, Python does that op's work, the C loop goes on
+        after it."""
+        ops, where, phases, steps = program
+        run, n = ops.run, ops.n
+        at = 0
+        while True:
+            try:
+                done = run(at)
+            except Exception as error:  # the slave's Python error, surfaced by PyDLL
+                done = ops.at.value
+                self.steps_done += steps[done] - steps[at]
+                _, k, j = where[done]
+                p = phases[k]
+                self._raise_failed(p.calls, p.who, p.calls[j][1], False, t, None, error)
+            self.steps_done += steps[done] - steps[at]
+            if done == n:
+                return
+            kind, k, j = where[done]
+            if kind == "typed":
+                phases[k].run_typed(t)
+            elif kind == "phase":
+                self._run_phases((phases[k],), t)
+            elif kind == "finite":
+                self._check_finite(t)
+            else:  # a call answered worse than Warning
+                p = phases[k]
+                self._raise_failed(p.calls, p.who, p.calls[j][1], False, t, ops.status.value,
+                                   None)
+            at = done + 1
+
     def typed_received(self) -> None:
         """Integer or Boolean values were written into ``ibuffer`` from outside (a shard's
         exchange): the next set phases look at them."""
@@ -342,11 +425,20 @@ class Master:
         """Every signal at communication point t (the schedule up to the record point)."""
         self.t = t
         self._t.value = t
+        programs = self._programs
         if self.on_exchange is not None:  # a shard: the neighbour shards' values, first read next
-            self._run_phases(self._ahead, t)
+            if programs is None:
+                self._run_phases(self._ahead, t)
+            else:
+                self._run_program(programs[0], t)
             self.on_exchange(t)
-        self._run_phases(self._before, t)
-        self._check_finite(t)  # every step: the first bad output in call order is where a fault started
+        # then, every step, the finite check: the first bad output in call order is where a
+        # fault started
+        if programs is None:
+            self._run_phases(self._before, t)
+            self._check_finite(t)
+        else:
+            self._run_program(programs[1], t)  # with the check
         if check_clocks:
             self._check_clocks(t)
 
@@ -361,7 +453,10 @@ class Master:
 
     def advance(self, t: float) -> None:
         """From t to t + h: the rest of the schedule (set u, doStep, ...)."""
-        self._run_phases(self._after, t)
+        if self._programs is None:
+            self._run_phases(self._after, t)
+        else:
+            self._run_program(self._programs[2], t)
 
     def run(self, step: float, n_steps: int, record_every: int, on_record, on_progress=None,
             on_exchange=None, start: int = 0):
@@ -420,7 +515,7 @@ class Master:
     def loop_state(self) -> dict:
         """What the stepping loop holds besides the FMUs: the value buffers, the time, the steps."""
         return {"buffer": self.buffer.tobytes(), "ibuffer": self.ibuffer.tobytes(),
-                "t": self.t, "steps_done": self.steps_done, "epoch": self._epoch[0]}
+                "t": self.t, "steps_done": self.steps_done, "epoch": int(self._epoch[0])}
 
     def restore_loop(self, state: dict) -> None:
         buffer = np.frombuffer(state["buffer"], dtype=self.buffer.dtype)

@@ -1,14 +1,19 @@
-"""A phase's FMI 2.0 calls made by one C function (orchestrator/native/phase_calls.c): one
-ctypes call per phase of the schedule instead of one per instance.
+"""The master's FMI 2.0 calls made by C (orchestrator/native/phase_calls.c): one ctypes call for
+a part of a step instead of one per instance and phase.
 
-The master's calls are ready-made ctypes calls (compiled_schedule.py); where every call of a
+The master's calls are ready-made ctypes calls (compiled_schedule.py).  Where every call of a
 phase is a plain FMI 2.0 get, set or doStep through a ``ctypes.PyDLL`` view with prebuilt
 arguments, ``batch(calls)`` lays them out as an array of C structs for ``run_calls``, which
 makes them all in order (the GIL held throughout, as for the calls one by one) and stops at
-the first that answers worse than Warning.  A phase with anything
-else (an FMI 3.0 call, a manipulator's Python function) has no batch: the master makes its calls
-one by one.  The C function is compiled with gcc once per source (cached under build/native/);
-where it cannot be, nothing is batched.
+the first that answers worse than Warning.  A ``Program`` goes further: the ops of several
+phases in a row (their calls, the copies of connected values that feed a set phase, the checks
+whether a phase's Integer and Boolean calls are due, whether every value is finite) for
+``run_ops``, which runs them until one needs Python (a failed call, a typed runner due, a
+non-finite value, a phase with other calls) and says which; the master does that op's work in
+Python and lets C go on after it (master.py, ``_run_program``).  Anything else (an FMI 3.0
+call, a manipulator's Python function) is made by Python, one by one.  The C functions are
+compiled with gcc once per source (cached under build/native/); where they cannot be, nothing
+is batched.
 """
 from __future__ import annotations
 
@@ -38,14 +43,31 @@ class Call(ctypes.Structure):
                 ("t", ctypes.c_void_p), ("h", ctypes.c_void_p), ("flag", ctypes.c_int)]
 
 
-_loaded: list = []  # [the run_calls function] once looked for (None inside: not available)
+#: what an Op does (phase_calls.c): an FMI call, a copy of connected values, a check whether
+#: Python is needed (a non-finite value, a typed runner due), or Python's turn
+CALL, GATHER, FINITE, CHANGED, EPOCH, STOP = range(6)
+
+
+class Op(ctypes.Structure):
+    _fields_ = [("kind", ctypes.c_long), ("call", Call), ("buffer", ctypes.c_void_p),
+                ("n", ctypes.c_long), ("dst", ctypes.c_void_p), ("src", ctypes.c_void_p),
+                ("last", ctypes.c_void_p), ("seen", ctypes.c_void_p), ("now", ctypes.c_void_p)]
+
+
+_loaded: list = []  # [the compiled library's functions] once looked for ([None]: not available)
 
 
 def runner():
     """run_calls of the compiled library (a PyDLL function), or None where it cannot be built."""
     if not _loaded:
         _loaded.append(_load())
-    return _loaded[0]
+    return _loaded[0] and _loaded[0][0]
+
+
+def ops_runner():
+    """run_ops of the compiled library (a PyDLL function), or None where it cannot be built."""
+    runner()
+    return _loaded[0] and _loaded[0][1]
 
 
 def _load():
@@ -68,12 +90,14 @@ def _load():
                 lib.parent.mkdir(parents=True, exist_ok=True)
                 with fmu_archive.replacing(lib) as dest:  # concurrent builds: whole or none
                     shutil.copy2(out, dest)
-        fn = ctypes.PyDLL(str(lib)).run_calls
-    except OSError as exc:  # a read-only tree, a failed dlopen: the calls one by one
+        dll = ctypes.PyDLL(str(lib))
+        functions = dll.run_calls, dll.run_ops
+    except (OSError, AttributeError) as exc:  # a read-only tree, a failed dlopen: one by one
         log.debug("phase calls not available: %s", exc)
         return None
-    fn.restype = ctypes.c_long
-    return fn
+    for fn in functions:
+        fn.restype = ctypes.c_long
+    return functions
 
 
 def _address(obj) -> int | None:
@@ -98,6 +122,62 @@ def _entry(fn, args) -> Call | None:
     return None
 
 
+def entries(calls) -> list[Call] | None:
+    """Every call of ``calls`` as a Call struct, or None if one is not a plain FMI 2.0 get, set
+    or doStep (the structs point into the calls' own ctypes arguments)."""
+    out = [_entry(f, a) for f, a in calls]
+    return None if None in out else out
+
+
+class Program:
+    """Ops made by one C call, ``run(from_)``: returns the index of the first op that needs
+    Python (``len(self)`` if none did); ``status.value`` is then a failed call's status and
+    ``at.value`` the op being run when a Python exception surfaced.  ``keep``: the objects the
+    ops point into (arrays, calls' arguments), alive as long as the program."""
+
+    def __init__(self, ops: list[Op], keep):
+        self.n = len(ops)
+        self.array = (Op * max(self.n, 1))(*ops)
+        self.at, self.status = ctypes.c_long(0), ctypes.c_int(0)
+        self._keep = keep
+        fn, array, n = ops_runner(), self.array, ctypes.c_long(self.n)
+        at, status = ctypes.byref(self.at), ctypes.byref(self.status)
+        self.run = lambda from_: fn(array, from_, n, at, status)
+
+    def __len__(self) -> int:
+        return self.n
+
+
+def call_op(entry: Call) -> Op:
+    return Op(kind=CALL, call=entry)
+
+
+def gather_op(buffer, dst, src) -> Op:
+    """``buffer[dst] = buffer[src]`` (intp arrays; no slot both read and written)."""
+    return Op(kind=GATHER, buffer=buffer.ctypes.data, n=len(dst), dst=dst.ctypes.data,
+              src=src.ctypes.data)
+
+
+def finite_op(buffer, n: int) -> Op:
+    """Python is needed if one of ``buffer[:n]`` is not finite."""
+    return Op(kind=FINITE, buffer=buffer.ctypes.data, n=n)
+
+
+def changed_op(buffer, slots, last, primed) -> Op:
+    """Python is needed unless ``primed[0]`` and ``buffer[slots]`` holds the bytes of ``last``."""
+    return Op(kind=CHANGED, buffer=buffer.ctypes.data, n=len(slots), src=slots.ctypes.data,
+              last=last.ctypes.data, seen=primed.ctypes.data)
+
+
+def epoch_op(seen, now) -> Op:
+    """Python is needed unless ``seen[0] == now[0]`` (int64 arrays)."""
+    return Op(kind=EPOCH, seen=seen.ctypes.data, now=now.ctypes.data)
+
+
+def stop_op() -> Op:
+    return Op(kind=STOP)
+
+
 def batch(calls):
     """``(run_calls, its arguments, len(calls), status, at)`` to make every call of ``calls``
     ((function, arguments) each) in one C call: ``run_calls(*arguments)`` returns how many
@@ -108,10 +188,10 @@ def batch(calls):
     fn = runner()
     if fn is None or len(calls) < 2:
         return None
-    entries = [_entry(f, a) for f, a in calls]
-    if None in entries:
+    made = entries(calls)
+    if made is None:
         return None
-    array = (Call * len(entries))(*entries)
+    array = (Call * len(made))(*made)
     at, status = ctypes.c_long(0), ctypes.c_int(0)
-    args = (array, ctypes.c_long(len(entries)), ctypes.byref(at), ctypes.byref(status))
-    return fn, args, len(entries), status, at
+    args = (array, ctypes.c_long(len(made)), ctypes.byref(at), ctypes.byref(status))
+    return fn, args, len(made), status, at

@@ -37,9 +37,16 @@ def runner(part: TypedCalls, ib: np.ndarray, buf: np.ndarray, epoch: list, raise
     loop's cost while nothing changed: an integer compare for a set phase, one gather and a bytes
     compare for a get phase).  ``epoch[0]`` moves whenever typed values may have changed in
     ``ib``; ``raise_failed(calls, who, args, stepping, t, status, exc)`` raises the Fault of a
-    failed call."""
+    failed call.
+
+    ``run.due`` says how to tell, without calling ``run``, that it would make no call (for the
+    master's C loop, phase_calls.py): ``("epoch", seen)``: not while ``seen[0] == epoch[0]``;
+    ``("changed", revisions, last, primed)``: not while ``primed[0]`` and ``buf[revisions]``
+    holds the bytes of ``last``; None: it may make calls every time."""
     calls, who = part.calls, part.who
-    memo = [None, None, -1]  # last bytes, last values, epoch last looked at
+    memo = [None, None]  # a set phase's last bytes, last values
+    seen = np.full(1, -1, dtype=np.int64)  # the epoch a set phase last looked at
+    primed = np.zeros(1, dtype=np.int64)  # a get phase: its revisions looked at (in ``last``)
 
     def make(due, t):
         status, args = 0, None
@@ -55,15 +62,16 @@ def runner(part: TypedCalls, ib: np.ndarray, buf: np.ndarray, epoch: list, raise
         except Exception as error:  # noqa: BLE001 - as in _run_phases
             exc = error
         memo[0] = memo[1] = None  # not all made: make them all next time
+        primed[0] = 0
         raise_failed(calls, who, args, False, t, status if exc is None else None, exc)
 
     if part.src is not None:
         src, dst, starts, every = part.src, part.dst, part.starts, range(len(calls))
 
         def run_set(t):
-            if memo[2] == epoch[0]:
+            if seen[0] == epoch[0]:
                 return  # no typed value fetched or received since: none changed
-            memo[2] = epoch[0]
+            seen[0] = epoch[0]
             values = ib[src]
             key = values.tobytes()
             if key == memo[0]:
@@ -74,6 +82,7 @@ def runner(part: TypedCalls, ib: np.ndarray, buf: np.ndarray, epoch: list, raise
             memo[0], memo[1] = key, values
             make(due, t)
 
+        run_set.due = ("epoch", seen)
         return run_set
     always, guarded, revisions = part.always, part.guarded, part.revisions
     if guarded is None or not len(guarded):
@@ -81,19 +90,21 @@ def runner(part: TypedCalls, ib: np.ndarray, buf: np.ndarray, epoch: list, raise
             epoch[0] += 1
             make(always, t)
 
+        run_always.due = None
         return run_always
+    last = np.zeros(len(revisions))  # the revisions last looked at, valid once primed
 
     def run_get(t):
-        key = buf[revisions].tobytes()
-        if key == memo[0]:
+        values = buf[revisions]
+        if primed[0] and values.tobytes() == last.tobytes():
             if always:
                 epoch[0] += 1
                 make(always, t)
             return
-        values = buf[revisions]
-        due = guarded if memo[0] is None else guarded[values != memo[1]]
-        memo[0], memo[1] = key, values
+        due = guarded[values != last] if primed[0] else guarded
+        last[:], primed[0] = values, 1
         epoch[0] += 1
         make((*due.tolist(), *always), t)
 
+    run_get.due = None if always else ("changed", revisions, last, primed)
     return run_get

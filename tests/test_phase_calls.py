@@ -132,15 +132,85 @@ def test_what_is_not_a_plain_fmi2_call_has_no_batch(fake):
     assert phase_calls.batch((calls[0], five)) is None
 
 
-def _records(fmus, batched: bool, monkeypatch):
-    if not batched:
+def _program(calls, extra=()):
+    ops = [phase_calls.call_op(e) for e in phase_calls.entries(calls)] + list(extra)
+    return phase_calls.Program(ops, (calls,))
+
+
+def test_a_program_makes_the_calls_and_stops_where_python_is_needed(fake):
+    t, h = ctypes.c_double(2.5), ctypes.c_double(0.1)
+    calls, _alive, values = _calls(fake, [0, 0, 0], t, h)
+    fake.reset()
+    for fn, args in calls:
+        fn(*args)
+    one_by_one = _log(fake)
+    buf = np.array([1.0, 2.0, 3.0, 4.0])
+    dst, src = np.array([0, 1], dtype=np.intp), np.array([3, 2], dtype=np.intp)
+    program = _program(calls, [phase_calls.gather_op(buf, dst, src),
+                               phase_calls.finite_op(buf, 4)])
+    fake.reset()
+    values[1] = 0.0
+    assert program.run(0) == len(program) == 5
+    assert _log(fake) == one_by_one and values[1] == 42.0
+    assert buf.tolist() == [4.0, 3.0, 3.0, 4.0]  # buf[dst] = buf[src]
+    buf[2] = np.inf
+    assert program.run(0) == 4  # stops at the finite check, after the calls and the copy
+    fake.reset()
+    assert program.run(1) == 4 and fake.calls_made() == 2  # from op 1 on
+
+
+@pytest.mark.parametrize("status", [2, 3, 4, -1])
+def test_a_program_stops_at_a_failed_call_and_names_it(fake, status):
+    t, h = ctypes.c_double(0.0), ctypes.c_double(0.1)
+    calls, _alive, _ = _calls(fake, [1, status, 0], t, h)
+    program = _program(calls)
+    fake.reset()
+    if status < 0:
+        with pytest.raises(RuntimeError, match="raised in the FMU"):
+            program.run(0)
+    else:
+        assert program.run(0) == 1 and program.status.value == status
+    assert program.at.value == 1 and fake.calls_made() == 2
+
+
+def test_the_checks_stop_when_a_typed_runner_would_make_calls():
+    buf = np.array([0.0, 7.0, -0.0, np.nan])
+    slots = np.array([1, 3], dtype=np.intp)
+    last, primed = np.array([7.0, np.nan]), np.zeros(1, dtype=np.int64)
+    seen, now = np.full(1, -1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    changed = phase_calls.Program([phase_calls.changed_op(buf, slots, last, primed)], ())
+    epoch = phase_calls.Program([phase_calls.epoch_op(seen, now)], ())
+    stop = phase_calls.Program([phase_calls.stop_op()], ())
+    assert changed.run(0) == 0  # never looked at
+    primed[0] = 1
+    assert changed.run(0) == 1  # the same bytes (NaN too)
+    buf[1] = 7.5
+    assert changed.run(0) == 0
+    last[0] = 7.5
+    buf[3] = -np.nan  # another NaN's bytes
+    assert changed.run(0) == 0
+    assert epoch.run(0) == 0
+    seen[0] = 0
+    assert epoch.run(0) == 1 and stop.run(0) == 0
+
+
+def _unbatched(monkeypatch, how: str) -> None:
+    """"phases": a C call per phase, no programs; "one by one": no C calls at all."""
+    monkeypatch.setattr(phase_calls, "ops_runner", lambda: None)
+    if how == "one by one":
         monkeypatch.setattr(phase_calls, "batch", lambda calls: None)
+
+
+def _records(fmus, how: str, monkeypatch):
+    if how != "program":
+        _unbatched(monkeypatch, how)
     m = mission.load(ROOT / "examples" / "fig2_rendezvous.toml", ["simulation.stop_time=40"])
     master = Master(system.build(m), fmus)
     rows = []
     try:
         master.setup(0.0, 40.0)
-        assert any(p.batch is not None for p in master._schedule) == batched
+        assert any(p.batch is not None for p in master._schedule) == (how != "one by one")
+        assert (master._programs is not None) == (how == "program")
         master.run(m.simulation.step, m.simulation.n_steps, m.simulation.record_every,
                    lambda t, values: rows.append((t, {k: v.copy() for k, v in values.items()})))
     finally:
@@ -149,12 +219,45 @@ def _records(fmus, batched: bool, monkeypatch):
     return rows, master.steps_done
 
 
-def test_a_mission_records_the_same_bits_with_and_without_batches(fmus, monkeypatch):
-    with_batches, steps = _records(fmus, True, monkeypatch)
-    without, steps_without = _records(fmus, False, monkeypatch)
-    assert steps == steps_without > 0 and len(with_batches) == len(without) > 10
-    for (t, a), (u, b) in zip(with_batches, without):
+@pytest.mark.parametrize("other", ["phases", "one by one"])
+def test_a_mission_records_the_same_bits_with_programs_batches_or_neither(fmus, monkeypatch,
+                                                                          other):
+    with_programs, steps = _records(fmus, "program", monkeypatch)
+    without, steps_without = _records(fmus, other, monkeypatch)
+    assert steps == steps_without > 0 and len(with_programs) == len(without) > 10
+    for (t, a), (u, b) in zip(with_programs, without):
         assert t == u and a.keys() == b.keys()
         for key in a:
             assert np.array_equal(a[key], b[key], equal_nan=True), (t, key)
             assert a[key].tobytes() == b[key].tobytes()
+
+
+def test_the_typed_calls_are_made_when_due_as_without_programs(fmus, monkeypatch):
+    """An estimating mission whose drifters change phase (Integer outputs, guarded by their
+    revision, and Integer inputs set when changed): the same typed calls at the same times."""
+    STOP = 180.0  # the estimation ends at ~173 s, the consensus a second later
+
+    def typed_calls(how):
+        if how != "program":
+            _unbatched(monkeypatch, how)
+        m = mission.load(ROOT / "examples" / "fig2.toml", [f"simulation.stop_time={STOP}"])
+        master = Master(system.build(m), fmus)
+        made = []
+        try:
+            master.setup(0.0, STOP)
+            typed = {(live.name, what) for p in master._schedule if p.typed is not None
+                     for live, what in p.typed.who}
+            for name, what in sorted(typed):
+                master.manipulate(name, what, lambda call, t, name=name, what=what:
+                                  made.append((t, name, what)) or call())
+            phases = [p.typed is not None for p in master._schedule]
+            master.run(m.simulation.step, m.simulation.n_steps, m.simulation.record_every,
+                       lambda t, values: None)
+        finally:
+            master.close()
+            monkeypatch.undo()
+        return made, master.steps_done, phases
+
+    made, steps, phases = typed_calls("program")
+    assert any(phases) and max(t for t, *_ in made) > 170  # made again when the phases changed
+    assert typed_calls("one by one") == (made, steps, phases)

@@ -127,3 +127,31 @@ def test_inputs_whose_source_lacks_the_output_keep_their_start_value(tmp_path, f
                 assert master.slot_of(name, var) is None, (name, var)  # never set
     finally:
         master.close()
+
+
+@pytest.mark.parametrize("fault", sorted(set(FAULTS) - {"fault_stall"}))
+def test_a_fault_is_the_same_with_or_without_the_c_loop(tmp_path, fmus, foreign_fmus, fault,
+                                                         monkeypatch):
+    """The master's C loop (phase_calls.run_ops) against its calls phase by phase: the same
+    fault, message, place and FMU steps made (the failed call's own step not counted)."""
+    from orchestrator import phase_calls
+
+    def run(programs: bool):
+        if not programs:
+            monkeypatch.setattr(phase_calls, "ops_runner", lambda: None)
+        m = mission_with_ocean(tmp_path, foreign_fmus[fault], overrides=["simulation.stop_time=2"])
+        master = Master(system.build(m), cosim.blocks_for(m, fmus))
+        try:
+            master.setup(0.0, 2.0)
+            assert (master._programs is not None) == programs
+            with pytest.raises(Fault) as err:
+                master.run(0.1, 20, 5, lambda t, values: None)
+        finally:
+            master.close()
+            monkeypatch.undo()
+        return (str(err.value), err.value.where, master.steps_done,
+                sorted(n for n, live in master.instances.items() if live.failed))
+
+    with_c = run(True)
+    assert FAULTS[fault] in with_c[0] and with_c[2] > 0
+    assert run(False) == with_c

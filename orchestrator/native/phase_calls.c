@@ -1,17 +1,21 @@
-/* A phase of the master's schedule made by one C function: its FMI 2.0 calls in order.
+/* The master's schedule made by one C function: FMI 2.0 calls in order, and the checks between
+ * them that decide whether Python has work to do.
  *
- * The master (orchestrator/master.py) calls run_calls once per phase through a ctypes.PyDLL, so
- * the GIL stays held exactly as when it calls each FMI function through ctypes itself; the
- * FMUs see the same calls with the same arguments in the same order.  A call is a get or set
- * (vr not NULL: fn(component, vr, n, values)) or a doStep (fn(component, *t, *h, flag): the
- * communication point and step size read when the call is made).  A Python exception a call
- * leaves set (PyDLL raises it after each call) ends the phase there as well.  Stable ABI; no
- * libpython linked: the master's process has it.
+ * The master (orchestrator/master.py) calls run_calls once per phase, or run_ops once per part
+ * of a step, through a ctypes.PyDLL, so the GIL stays held exactly as when it calls each FMI
+ * function through ctypes itself; the FMUs see the same calls with the same arguments in the
+ * same order.  A call is a get or set (vr not NULL: fn(component, vr, n, values)) or a doStep
+ * (fn(component, *t, *h, flag): the communication point and step size read when the call is
+ * made).  A Python exception a call leaves set (PyDLL raises it after each call) ends the run
+ * there as well.  Stable ABI; no libpython linked: the master's process has it.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
+#include <math.h>
 #include <stddef.h>
+#include <stdint.h>
+#include <string.h>
 
 typedef int (*values_fn)(void *component, const unsigned *vr, size_t n, void *values);
 typedef int (*step_fn)(void *component, double t, double h, int no_set_prior);
@@ -26,6 +30,12 @@ typedef struct {
     int flag;
 } Call;
 
+static int call(const Call *c)
+{
+    return c->vr ? ((values_fn)c->fn)(c->component, c->vr, c->n, c->values)
+                 : ((step_fn)c->fn)(c->component, *c->t, *c->h, c->flag);
+}
+
 /* Makes calls[0], calls[1], ... while each answers fmi2OK or fmi2Warning; returns how many did,
  * and writes the index of the call being made into *at before making it and the status of
  * one that answered worse (or left an exception set) into *status. */
@@ -33,12 +43,70 @@ __attribute__((visibility("default"))) long run_calls(const Call *calls, long n,
                                                       int *status)
 {
     for (long i = 0; i < n; ++i) {
-        const Call *c = &calls[i];
         *at = i;
-        int st = c->vr ? ((values_fn)c->fn)(c->component, c->vr, c->n, c->values)
-                       : ((step_fn)c->fn)(c->component, *c->t, *c->h, c->flag);
+        int st = call(&calls[i]);
         if (st > 1 || PyErr_Occurred()) {
             *status = st;
+            return i;
+        }
+    }
+    return n;
+}
+
+/* What an Op does (phase_calls.py names the same numbers). */
+enum { CALL = 0, GATHER = 1, FINITE = 2, CHANGED = 3, EPOCH = 4, STOP = 5 };
+
+typedef struct {
+    long kind;
+    Call call;                  /* CALL */
+    double *buffer;             /* GATHER, FINITE, CHANGED: the master's value buffer */
+    long n;                     /* GATHER: pairs; FINITE: slots; CHANGED: slots */
+    const intptr_t *dst, *src;  /* GATHER: buffer[dst[k]] = buffer[src[k]]; CHANGED: src */
+    const double *last;         /* CHANGED: the values last seen (bytes compared) */
+    const int64_t *seen, *now;  /* CHANGED: *seen != 0 once primed; EPOCH: *seen != *now */
+} Op;
+
+/* Runs ops[from], ops[from + 1], ... and returns the index of the first that needs Python
+ * (n if none did): a call that answered worse than fmi2Warning (its status into *status) or
+ * left an exception set, a non-finite value among the FINITE op's slots, a CHANGED op's slots
+ * differing from their last values (or never seen), an EPOCH op's epoch moved, a STOP.  *at
+ * holds the index of the op being run. */
+__attribute__((visibility("default"))) long run_ops(const Op *ops, long from, long n, long *at,
+                                                    int *status)
+{
+    for (long i = from; i < n; ++i) {
+        const Op *o = &ops[i];
+        *at = i;
+        switch (o->kind) {
+        case CALL: {
+            int st = call(&o->call);
+            if (st > 1 || PyErr_Occurred()) {
+                *status = st;
+                return i;
+            }
+            break;
+        }
+        case GATHER:
+            for (long k = 0; k < o->n; ++k)
+                o->buffer[o->dst[k]] = o->buffer[o->src[k]];
+            break;
+        case FINITE:
+            for (long k = 0; k < o->n; ++k)
+                if (!isfinite(o->buffer[k]))
+                    return i;
+            break;
+        case CHANGED:
+            if (!*o->seen)
+                return i;
+            for (long k = 0; k < o->n; ++k)
+                if (memcmp(&o->buffer[o->src[k]], &o->last[k], sizeof(double)))
+                    return i;
+            break;
+        case EPOCH:
+            if (*o->seen != *o->now)
+                return i;
+            break;
+        default:
             return i;
         }
     }
