@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import ctypes
 import functools
 import gc
 import math
@@ -183,6 +184,7 @@ class Master:
             phases[:] = [p._replace(batch=phase_calls.batch(p.calls)) for p in phases]
         self._split()
         self._clocks = [c for c in (self._clock(live) for live in self.instances.values()) if c]
+        self._clock_program = self._clock_ops()
 
     def _image_of(self, instance: str) -> FMUImage:
         live = self.instances.get(instance)
@@ -193,6 +195,26 @@ class Master:
         """(instance, reader) of fmi2LastSuccessfulTime, or None where the FMU does not report it."""
         read = fmi.time_reader(live.slave, live.last_time(), live.image.raw, live.component)
         return None if read is None else (live, read)
+
+    def _clock_ops(self):
+        """The clocks as a ``phase_calls.Program`` (an FMI 2.0 clock read by C, another by
+        Python: a stop) and its clocks, or None without a compiled C loop."""
+        if not self._clocks or phase_calls.ops_runner() is None:
+            return None
+        from fmpy.fmi2 import fmi2LastSuccessfulTime
+
+        ops, keep = [], []
+        for live, _ in self._clocks:
+            raw = live.image.raw
+            if live.fmi == 2 and raw is not None and isinstance(live.component, ctypes.c_void_p):
+                reported = ctypes.c_double()
+                keep.append(reported)
+                ops.append(phase_calls.clock_op(raw.fmi2GetRealStatus, live.component,
+                                                fmi2LastSuccessfulTime, reported, self._t))
+            else:
+                keep.append(None)
+                ops.append(phase_calls.stop_op())
+        return phase_calls.Program(ops, keep), keep
 
     def has(self, instance: str, var: str) -> bool:
         """Whether the instance's FMU has the variable (another shard's instance: its role's)."""
@@ -405,12 +427,30 @@ class Master:
                         ("output", (inst, var)))
 
     def _check_clocks(self, t: float) -> None:
-        """Every slave that reports its time must have reached the master's."""
-        for live, read in self._clocks:
-            status, reported = read()
-            if status == 0 and abs(reported - t) > 1e-9 * max(1.0, abs(t)):
-                raise Fault(f"{live.name}: reports time {reported:g} s after stepping to t={t:g} s "
-                            f"(time does not advance)", live.name, t, ("clock", None))
+        """Every slave that reports its time must have reached the master's (``self._t`` holds
+        t): read by C where it can (``_clock_ops``), one by one by Python otherwise."""
+        if self._clock_program is None:
+            for live, read in self._clocks:
+                self._check_clock(live, *read(), t)
+            return
+        ops, reported = self._clock_program
+        at = 0
+        while at < ops.n:
+            done = ops.run(at)
+            if done == ops.n:
+                return
+            live, read = self._clocks[done]
+            if reported[done] is None:  # Python's to read
+                self._check_clock(live, *read(), t)
+            else:
+                self._check_clock(live, 0, reported[done].value, t)
+            at = done + 1
+
+    @staticmethod
+    def _check_clock(live: LiveInstance, status: int, reported: float, t: float) -> None:
+        if status == 0 and abs(reported - t) > 1e-9 * max(1.0, abs(t)):
+            raise Fault(f"{live.name}: reports time {reported:g} s after stepping to t={t:g} s "
+                        f"(time does not advance)", live.name, t, ("clock", None))
 
     def begin(self, step: float, resumed: bool = False) -> None:
         """Before the first step: the step size, and the outputs read before their first get

@@ -45,7 +45,7 @@ class Call(ctypes.Structure):
 
 #: what an Op does (phase_calls.c): an FMI call, a copy of connected values, a check whether
 #: Python is needed (a non-finite value, a typed runner due), or Python's turn
-CALL, GATHER, FINITE, CHANGED, EPOCH, STOP = range(6)
+CALL, GATHER, FINITE, CHANGED, EPOCH, STOP, CLOCK = range(7)
 
 
 class Op(ctypes.Structure):
@@ -172,6 +172,14 @@ def changed_op(buffer, slots, last, primed) -> Op:
 def epoch_op(seen, now) -> Op:
     """Python is needed unless ``seen[0] == now[0]`` (int64 arrays)."""
     return Op(kind=EPOCH, seen=seen.ctypes.data, now=now.ctypes.data)
+
+
+def clock_op(fn, component, kind: int, reported, t) -> Op:
+    """Python is needed if ``fn(component, kind, &reported)`` (fmi2GetRealStatus, a PyDLL
+    function) answers fmi2OK with a time off ``t`` (a c_double) by more than 1e-9 (relative;
+    absolute below 1 s), and ``reported`` (a c_double) holds that time."""
+    return Op(kind=CLOCK, call=Call(_address(fn), component.value, None, 0,
+                                    ctypes.addressof(reported), ctypes.addressof(t), None, kind))
 
 
 def stop_op() -> Op:

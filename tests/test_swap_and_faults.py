@@ -129,11 +129,12 @@ def test_inputs_whose_source_lacks_the_output_keep_their_start_value(tmp_path, f
         master.close()
 
 
-@pytest.mark.parametrize("fault", sorted(set(FAULTS) - {"fault_stall"}))
+@pytest.mark.parametrize("fault", sorted(FAULTS))
 def test_a_fault_is_the_same_with_or_without_the_c_loop(tmp_path, fmus, foreign_fmus, fault,
                                                          monkeypatch):
-    """The master's C loop (phase_calls.run_ops) against its calls phase by phase: the same
-    fault, message, place and FMU steps made (the failed call's own step not counted)."""
+    """The master's C loop (phase_calls.run_ops) against its calls phase by phase and its
+    clocks read one by one: the same fault, message, place and FMU steps made (the failed
+    call's own step not counted)."""
     from orchestrator import phase_calls
 
     def run(programs: bool):

@@ -19,6 +19,7 @@
 
 typedef int (*values_fn)(void *component, const unsigned *vr, size_t n, void *values);
 typedef int (*step_fn)(void *component, double t, double h, int no_set_prior);
+typedef int (*status_fn)(void *component, int kind, double *value);
 
 typedef struct {
     void *fn;
@@ -54,11 +55,11 @@ __attribute__((visibility("default"))) long run_calls(const Call *calls, long n,
 }
 
 /* What an Op does (phase_calls.py names the same numbers). */
-enum { CALL = 0, GATHER = 1, FINITE = 2, CHANGED = 3, EPOCH = 4, STOP = 5 };
+enum { CALL = 0, GATHER = 1, FINITE = 2, CHANGED = 3, EPOCH = 4, STOP = 5, CLOCK = 6 };
 
 typedef struct {
     long kind;
-    Call call;                  /* CALL */
+    Call call;                  /* CALL; CLOCK: fn(component, flag, values) of time *t */
     double *buffer;             /* GATHER, FINITE, CHANGED: the master's value buffer */
     long n;                     /* GATHER: pairs; FINITE: slots; CHANGED: slots */
     const intptr_t *dst, *src;  /* GATHER: buffer[dst[k]] = buffer[src[k]]; CHANGED: src */
@@ -69,8 +70,9 @@ typedef struct {
 /* Runs ops[from], ops[from + 1], ... and returns the index of the first that needs Python
  * (n if none did): a call that answered worse than fmi2Warning (its status into *status) or
  * left an exception set, a non-finite value among the FINITE op's slots, a CHANGED op's slots
- * differing from their last values (or never seen), an EPOCH op's epoch moved, a STOP.  *at
- * holds the index of the op being run. */
+ * differing from their last values (or never seen), an EPOCH op's epoch moved, a STOP, a CLOCK
+ * whose fmi2GetRealStatus answered fmi2OK with a time more than 1e-9 (relative, or absolute
+ * below 1 s) from the master's.  *at holds the index of the op being run. */
 __attribute__((visibility("default"))) long run_ops(const Op *ops, long from, long n, long *at,
                                                     int *status)
 {
@@ -102,6 +104,14 @@ __attribute__((visibility("default"))) long run_ops(const Op *ops, long from, lo
                 if (memcmp(&o->buffer[o->src[k]], &o->last[k], sizeof(double)))
                     return i;
             break;
+        case CLOCK: {
+            const Call *c = &o->call;
+            double *reported = c->values;
+            int st = ((status_fn)c->fn)(c->component, c->flag, reported);
+            if (PyErr_Occurred() || (st == 0 && fabs(*reported - *c->t) > 1e-9 * fmax(1.0, fabs(*c->t))))
+                return i;
+            break;
+        }
         case EPOCH:
             if (*o->seen != *o->now)
                 return i;
