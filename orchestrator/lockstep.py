@@ -4,6 +4,10 @@ Per step n (t = n h): ``sample(t, check)`` brings every signal to t (``check``: 
 blocks' clocks, at records after the first); at record times ``on_record(t, values())`` runs and a
 truthy return ends the loop there; then ``advance(t)`` steps to t + h.  A run resumed from a
 checkpoint taken at the record of step ``start`` begins with that step's ``advance``.
+
+Between two records the loop makes only ``advance`` and ``sample`` calls; a stepper whose
+``through`` is not None (the FMI master with its C loop) makes them itself, from one record to
+the next, when there is no ``on_progress`` to call after every step.
 """
 from __future__ import annotations
 
@@ -11,16 +15,31 @@ from __future__ import annotations
 def lockstep(stepper, step: float, n_steps: int, record_every: int, on_record,
              on_progress=None, start: int = 0) -> float | None:
     """Run n_steps steps; returns the time at which on_record asked to stop, else None."""
-    for n in range(start, n_steps + 1):
-        t = n * step
-        if n > start or not start:  # (resumed: step start was sampled and recorded before)
-            at_record = n % record_every == 0 or n == n_steps
-            stepper.sample(t, at_record and n > 0)
-            if at_record and on_record(t, stepper.values()):
-                return t
-        if n == n_steps:
-            return None
-        stepper.advance(t)
-        if on_progress is not None:
-            on_progress(n + 1)
+    through = getattr(stepper, "through", None) if on_progress is None else None
+    if through is None:
+        def through(n, m, step, check):
+            one_by_one(stepper, n, m, step, check, on_progress)
+
+    if not start:  # (resumed: step start was sampled and recorded before)
+        stepper.sample(0 * step, False)
+        if on_record(0 * step, stepper.values()):
+            return 0 * step
+    n = start
+    while n < n_steps:
+        m = min((n // record_every + 1) * record_every, n_steps)  # the next record
+        through(n, m, step, True)
+        if on_record(m * step, stepper.values()):
+            return m * step
+        n = m
     return None
+
+
+def one_by_one(stepper, n: int, m: int, step: float, check: bool, on_progress=None) -> None:
+    """From step n's advance to step m's sample (``check`` there), step by step."""
+    for k in range(n, m):
+        stepper.advance(k * step)
+        if on_progress is not None:
+            on_progress(k + 1)
+        if k + 1 < m:
+            stepper.sample((k + 1) * step, False)
+    stepper.sample(m * step, check)

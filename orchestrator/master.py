@@ -235,20 +235,30 @@ class Master:
         self._before, self._after = self._schedule[:cut], self._schedule[cut:]
         ex = self.system.exchange_at if self.on_exchange is not None else 0
         self._ahead, self._before = self._before[:ex], self._before[ex:]
-        self._programs = None
+        self._programs = self._steps = None
         if phase_calls.ops_runner() is not None:
-            self._programs = (self._program(self._ahead), self._program(self._before, True),
-                              self._program(self._after))
+            before = len(self._before)
+            self._programs = (self._program(self._ahead), self._program(self._before, before),
+                              self._program(self._after),
+                              self._program(self._before + self._after, before))
 
-    def _program(self, phases, finite: bool = False):
-        """``phases`` (and, with ``finite``, the check that every live value is finite) as one
-        ``phase_calls.Program`` and what each op is: ``(kind, phases, k, j)``, the op being a
-        "call" j of phase k, "typed": phase k's typed calls may be due, "phase": phase k made by
-        Python (a call that is not a plain FMI 2.0 one), "finite": a value is not finite; and
-        for each op the doSteps made before it."""
+    def _program(self, phases, finite_at: int | None = None):
+        """``phases`` (and, before phase ``finite_at``, the check that every live value is
+        finite) as one ``phase_calls.Program``, what each op is: ``(kind, k, j)``, the op being
+        a "call" j of phase k, "typed": phase k's typed calls may be due, "phase": phase k made
+        by Python (a call that is not a plain FMI 2.0 one), "finite": a value is not finite;
+        ``phases``; for each op the doSteps made before it; the index of the op after the
+        finite check."""
         ops, where, keep = [], [], []
         buf = self.buffer
-        for k, p in enumerate(phases):
+        mark = None
+        for k, p in enumerate((*phases, None)):
+            if k == finite_at:
+                ops.append(phase_calls.finite_op(buf, self._live_slots))
+                where.append(("finite", None, None))
+                mark = len(ops)
+            if p is None:
+                break
             made = phase_calls.entries(p.calls)
             gather = p.gather
             if made is None or (gather is not None
@@ -275,13 +285,10 @@ class Master:
                         ops.append(phase_calls.changed_op(buf, *due[1:]))
                     keep.append(due)
                     where.append(("typed", k, None))
-        if finite:
-            ops.append(phase_calls.finite_op(buf, self._live_slots))
-            where.append(("finite", None, None))
         steps = [0]  # doSteps made by the C loop before each op (a "phase" op counts its own)
         for kind, k, _ in where:
             steps.append(steps[-1] + (kind == "call" and phases[k].stepping))
-        return phase_calls.Program(ops, keep), tuple(where), tuple(phases), tuple(steps)
+        return phase_calls.Program(ops, keep), tuple(where), tuple(phases), tuple(steps), mark
 
     def manipulate(self, instance: str, call: str, manipulator) -> int:
         """Route every ``call`` ("fmi2SetReal", "fmi2GetReal", "doStep", "fmi2GetInteger", ...)
@@ -361,7 +368,7 @@ class Master:
         """Run a program (``_program``) at communication point t (``self._t`` already holds t):
         the C loop runs until an op needs Python, Python does that op's work, the C loop goes on
         after it."""
-        ops, where, phases, steps = program
+        ops, where, phases, steps, _ = program
         run, n = ops.run, ops.n
         at = 0
         while True:
@@ -370,24 +377,66 @@ class Master:
             except Exception as error:  # the slave's Python error, surfaced by PyDLL
                 done = ops.at.value
                 self.steps_done += steps[done] - steps[at]
-                _, k, j = where[done]
-                p = phases[k]
-                self._raise_failed(p.calls, p.who, p.calls[j][1], False, t, None, error)
+                self._python_op(program, done, t, error)
             self.steps_done += steps[done] - steps[at]
             if done == n:
                 return
-            kind, k, j = where[done]
-            if kind == "typed":
-                phases[k].run_typed(t)
-            elif kind == "phase":
-                self._run_phases((phases[k],), t)
-            elif kind == "finite":
-                self._check_finite(t)
-            else:  # a call answered worse than Warning
-                p = phases[k]
-                self._raise_failed(p.calls, p.who, p.calls[j][1], False, t, ops.status.value,
-                                   None)
+            self._python_op(program, done, t)
             at = done + 1
+
+    def _python_op(self, program, done: int, t: float, error=None) -> None:
+        """What op ``done`` of a program stopped for: a call that failed (``error``: the Python
+        exception it left) raises its Fault, typed calls due or a Python phase are made, a
+        value that is not finite raises its Fault."""
+        ops, where, phases, _, _ = program
+        kind, k, j = where[done]
+        if error is None and kind == "typed":
+            phases[k].run_typed(t)
+        elif error is None and kind == "phase":
+            self._run_phases((phases[k],), t)
+        elif error is None and kind == "finite":
+            self._check_finite(t)
+        else:
+            p = phases[k]
+            self._raise_failed(p.calls, p.who, p.calls[j][1], False, t,
+                               ops.status.value if error is None else None, error)
+
+    @property
+    def through(self):
+        """``through(n, m, step, check)``: from step n's advance to step m's sample (with the
+        clocks if ``check``) as ``lockstep`` makes them one by one, by the C loop (``run_steps``)
+        while no op needs Python; None where there is no C loop or a shard exchanges values
+        every step."""
+        if self._programs is None or self.on_exchange is not None:
+            return None
+        return self._through
+
+    def _through(self, n: int, m: int, step: float, check: bool) -> None:
+        program = self._programs[3]
+        ops, _, _, steps, mark = program
+        if self._steps is None or self._steps[0] != step:
+            self._steps = step, ops.steps(self._t, step)
+        run, per = self._steps[1], steps[ops.n]
+        self._t.value = n * step
+        at, k = mark, n
+        while True:
+            try:
+                done = run(at, mark, k, m)
+            except Exception as error:  # the slave's Python error, surfaced by PyDLL
+                done, reached = ops.at.value, ops.k.value
+                self.steps_done += (reached - k) * per + steps[done] - steps[at]
+                self.t = reached * step
+                self._python_op(program, done, self.t, error)
+            reached = ops.k.value
+            end = mark if done == ops.n else done
+            self.steps_done += (reached - k) * per + steps[end] - steps[at]
+            self.t = reached * step
+            if done == ops.n:
+                break
+            self._python_op(program, done, self.t)
+            at, k = done + 1, reached
+        if check:
+            self._check_clocks(self.t)
 
     def typed_received(self) -> None:
         """Integer or Boolean values were written into ``ibuffer`` from outside (a shard's

@@ -70,6 +70,12 @@ def ops_runner():
     return _loaded[0] and _loaded[0][1]
 
 
+def steps_runner():
+    """run_steps of the compiled library (a PyDLL function), or None where it cannot be built."""
+    runner()
+    return _loaded[0] and _loaded[0][2]
+
+
 def _load():
     include = Path(sysconfig.get_paths()["include"])
     if not SOURCE.exists() or sys.platform != "linux" or shutil.which("gcc") is None \
@@ -91,7 +97,7 @@ def _load():
                 with fmu_archive.replacing(lib) as dest:  # concurrent builds: whole or none
                     shutil.copy2(out, dest)
         dll = ctypes.PyDLL(str(lib))
-        functions = dll.run_calls, dll.run_ops
+        functions = dll.run_calls, dll.run_ops, dll.run_steps
     except (OSError, AttributeError) as exc:  # a read-only tree, a failed dlopen: one by one
         log.debug("phase calls not available: %s", exc)
         return None
@@ -138,11 +144,27 @@ class Program:
     def __init__(self, ops: list[Op], keep):
         self.n = len(ops)
         self.array = (Op * max(self.n, 1))(*ops)
-        self.at, self.status = ctypes.c_long(0), ctypes.c_int(0)
+        self.at, self.status, self.k = ctypes.c_long(0), ctypes.c_int(0), ctypes.c_long(0)
         self._keep = keep
         fn, array, n = ops_runner(), self.array, ctypes.c_long(self.n)
         at, status = ctypes.byref(self.at), ctypes.byref(self.status)
-        self.run = lambda from_: fn(array, from_, n, at, status)
+        long = ctypes.c_long  # (a bare int would go as a C int)
+        self.run = lambda from_: fn(array, long(from_), n, at, status)
+
+    def steps(self, t, step: float):
+        """``run(from_, end_at, first, last)`` for a program of a whole communication step:
+        steps ``first`` to ``last`` (t = k step written into the c_double ``t`` before each),
+        the first from op ``from_`` on, the last up to op ``end_at``; returns ``len(self)``
+        once done, else the index of the op that needs Python, ``self.k.value`` its step."""
+        fn, array, n = steps_runner(), self.array, ctypes.c_long(self.n)
+        at, status, k = ctypes.byref(self.at), ctypes.byref(self.status), ctypes.byref(self.k)
+        where, h, long = ctypes.byref(t), ctypes.c_double(step), ctypes.c_long
+
+        def run(from_, end_at, first, last):
+            self.k.value = first
+            return fn(array, long(from_), n, long(end_at), k, long(last), where, h, at, status)
+
+        return run
 
     def __len__(self) -> int:
         return self.n

@@ -122,3 +122,26 @@ __attribute__((visibility("default"))) long run_ops(const Op *ops, long from, lo
     }
     return n;
 }
+
+/* Runs communication steps *k, *k + 1, ..., k_end of a whole step's ops (``ops[0:n]``, t = k
+ * step written into *t before each step's first op): step *k from ops[from] on, the steps
+ * after it from ops[0], step k_end up to ops[end_at] (not included).  Returns n once that is
+ * done, else the index of the op that needs Python (as run_ops) with *k its step. */
+__attribute__((visibility("default"))) long run_steps(const Op *ops, long from, long n,
+                                                      long end_at, long *k, long k_end,
+                                                      double *t, double step, long *at,
+                                                      int *status)
+{
+    for (;;) {
+        long last = *k == k_end;
+        long stop = last ? end_at : n;
+        long done = run_ops(ops, from, stop, at, status);
+        if (done < stop)
+            return done;
+        if (last)
+            return n;
+        *k += 1;
+        *t = (double)*k * step;
+        from = 0;
+    }
+}
