@@ -173,6 +173,25 @@ def test_a_program_stops_at_a_failed_call_and_names_it(fake, status):
     assert program.at.value == 1 and fake.calls_made() == 2
 
 
+def test_steps_of_a_program_write_each_step_s_time_and_stop_where_a_call_fails(fake):
+    t, h = ctypes.c_double(-1.0), ctypes.c_double(0.1)
+    calls, comps, _ = _calls(fake, [0, 0, 0], t, h)  # set, doStep, get
+    program = _program(calls)
+    run = program.steps(t, 0.5)
+    fake.reset()
+    # step 2 from op 1 (its doStep: t was written by the caller), step 3 whole, step 4 up to op 1
+    t.value = 2 * 0.5
+    assert run(1, 1, 2, 4) == len(program) and program.k.value == 4 and t.value == 4 * 0.5
+    log = _log(fake)
+    assert [what for what, *_ in log] == [3, 2, 1, 3, 2, 1]  # step, get; set, step, get; set
+    assert [time for what, *_, time in log if what == 3] == [1.0 + 100.0, 1.5 + 100.0]
+    comps[1].value = 3  # the doStep answers fmi2Error
+    fake.reset()
+    t.value = 5 * 0.5
+    assert run(0, 1, 5, 9) == 1 and program.k.value == 5 and program.status.value == 3
+    assert fake.calls_made() == 2 and _log(fake)[1][4] == 2.5 + 100.0
+
+
 def test_the_checks_stop_when_a_typed_runner_would_make_calls():
     buf = np.array([0.0, 7.0, -0.0, np.nan])
     slots = np.array([1, 3], dtype=np.intp)
