@@ -261,8 +261,8 @@ class Master:
                 break
             made = phase_calls.entries(p.calls)
             gather = p.gather
-            if made is None or (gather is not None
-                                and np.intersect1d(gather[0], gather[1]).size):
+            if made is None or (gather is not None  # (a slot both read and written: numpy's)
+                                and set(gather[0].tolist()) & set(gather[1].tolist())):
                 ops.append(phase_calls.stop_op())
                 where.append(("phase", k, None))
             else:
