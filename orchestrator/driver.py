@@ -40,9 +40,10 @@ class Stepper(Protocol):
 
 def mission_over(phase: np.ndarray) -> str | None:
     """Why the run should stop at this record: "done" (all surfaced) or "failed", else None."""
-    if np.any(phase == FAILED):
+    codes = set(np.asarray(phase).tolist())  # (a few drifters: cheaper than numpy's reductions)
+    if FAILED in codes:
         return "failed"
-    if phase.size and np.all(phase == DONE):
+    if codes == {DONE}:
         return "done"
     return None
 

@@ -169,6 +169,11 @@ class Master:
         self._slots, self._islots, self._live_slots = plan.slots, plan.islots, plan.live_slots
         self._live, self._ones = self.buffer[:plan.live_slots], np.ones(plan.live_slots)
         self._output_order, self.record_slots = plan.output_order, plan.record_slots
+        # every recorded slot in one index (values(): one gather, then a slice per signal)
+        ends = np.cumsum([len(idx) for idx in self.record_slots.values()], dtype=int)
+        self._recorded = (np.concatenate([*self.record_slots.values(), np.zeros(0, np.intp)]),
+                          [(sig, int(end) - len(idx), int(end)) for (sig, idx), end
+                           in zip(self.record_slots.items(), ends)])
         self._typed_records = plan.typed_records
         self._t, self._h = plan.t, plan.h
         # moves whenever typed values may have changed in ibuffer (an array: the C loop reads it)
@@ -534,8 +539,10 @@ class Master:
     def values(self) -> dict[str, np.ndarray]:
         """The recorded signals at the sampled point, per drifter (copies, float: an Integer
         such as the phase code as its float value, NaN where absent)."""
-        buf, ib = self.buffer, self.ibuffer
-        out = {sig: buf[idx] for sig, idx in self.record_slots.items()}
+        ib = self.ibuffer
+        slots, cuts = self._recorded
+        values = self.buffer[slots]
+        out = {sig: values[a:b] for sig, a, b in cuts}
         for sig, positions, islots in self._typed_records:
             out[sig][positions] = ib[islots]
         return out

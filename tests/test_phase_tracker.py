@@ -107,3 +107,16 @@ def test_one_record_at_a_time_is_a_chunk_of_one():
         tracker(t, np.array(x), np.array([-1.0, -2.0]), np.array(phase, dtype=float))
     assert tracker.meeting["t"] == 0.3 and math.isclose(tracker.meeting["spread_m"], 0.2)
     assert tracker.phase_ends()["rendezvous"] == 0.5 and tracker.surfaced is None
+
+
+@given(st.lists(st.sampled_from([*CODES, math.nan]), max_size=6))
+def test_the_mission_is_over_when_one_failed_or_every_drifter_is_done(codes):
+    from orchestrator.driver import mission_over
+
+    why = mission_over(np.array(codes, dtype=float))
+    if any(c == FAILED for c in codes):
+        assert why == "failed"
+    elif codes and all(c == DONE for c in codes):
+        assert why == "done"
+    else:
+        assert why is None
