@@ -8,13 +8,14 @@ made only when due, typed_calls.py), the FMU files and instances (fmu_images.py)
 behind ``on_record(t, values)`` (the run driver and its recorder, driver.py) and manipulators
 (``manipulate``: an instance's calls routed through a function).
 
-The hot loop makes, where the calls are plain FMI 2.0 ones, one ctypes call for the schedule up
-to the record point and one for the rest (``_run_program``: phase_calls.py's C loop makes the
-calls, copies the connected values, checks that every value is finite and whether a phase's
-Integer and Boolean calls are due, and hands over to Python only for those); otherwise
-(``_run_phases``) one ctypes call per (instance, phase) and type with every argument prebuilt
-as a ctypes object, or one for a whole phase, with one numpy gather per ``set`` phase, and no
-dict lookup or object creation.  It calls the FMI functions through a
+The hot loop makes, where the calls are plain FMI 2.0 ones, one ctypes call from one record to
+the next (``_through``; ``sample`` and ``advance`` one each, ``_run_program``): phase_calls.py's
+C loop makes the calls step after step, copies the connected values, checks that every value is
+finite and whether a phase's Integer and Boolean calls are due, and hands over to Python only
+where one of those needs it (``_python_op``).  Without the compiled C loop (``_run_phases``) it
+makes one ctypes call per (instance, phase) and type with every argument prebuilt as a ctypes
+object, with one numpy gather per ``set`` phase, and no dict lookup or object creation.  It
+calls the FMI functions through a
 ``ctypes.PyDLL`` view of each library, without ``argtypes``: no per-argument conversion, and the
 GIL stays held (our slaves are Python, so the pythonfmu wrapper would take it straight back).
 """

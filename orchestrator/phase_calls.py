@@ -27,6 +27,8 @@ import sysconfig
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from . import fmu_archive
 
 log = logging.getLogger(__name__)
@@ -44,7 +46,7 @@ class Call(ctypes.Structure):
 
 
 #: what an Op does (phase_calls.c): an FMI call, a copy of connected values, a check whether
-#: Python is needed (a non-finite value, a typed runner due), or Python's turn
+#: Python is needed (a non-finite value, a typed runner due, a clock off), or Python's turn
 CALL, GATHER, FINITE, CHANGED, EPOCH, STOP, CLOCK = range(7)
 
 
@@ -174,8 +176,15 @@ def call_op(entry: Call) -> Op:
     return Op(kind=CALL, call=entry)
 
 
+def _indices(a: np.ndarray) -> np.ndarray:
+    if a.dtype != np.intp or not a.flags.c_contiguous:
+        raise ValueError("internal: C ops index with contiguous intp arrays")
+    return a
+
+
 def gather_op(buffer, dst, src) -> Op:
     """``buffer[dst] = buffer[src]`` (intp arrays; no slot both read and written)."""
+    _indices(dst), _indices(src)
     return Op(kind=GATHER, buffer=buffer.ctypes.data, n=len(dst), dst=dst.ctypes.data,
               src=src.ctypes.data)
 
@@ -187,6 +196,7 @@ def finite_op(buffer, n: int) -> Op:
 
 def changed_op(buffer, slots, last, primed) -> Op:
     """Python is needed unless ``primed[0]`` and ``buffer[slots]`` holds the bytes of ``last``."""
+    _indices(slots)
     return Op(kind=CHANGED, buffer=buffer.ctypes.data, n=len(slots), src=slots.ctypes.data,
               last=last.ctypes.data, seen=primed.ctypes.data)
 
