@@ -190,6 +190,11 @@ def test_steps_of_a_program_write_each_step_s_time_and_stop_where_a_call_fails(f
     t.value = 5 * 0.5
     assert run(0, 1, 5, 9) == 1 and program.k.value == 5 and program.status.value == 3
     assert fake.calls_made() == 2 and _log(fake)[1][4] == 2.5 + 100.0
+    comps[1].value, comps[2].value = 0, -1  # the get raises a Python error
+    fake.reset()
+    with pytest.raises(RuntimeError, match="raised in the FMU"):
+        run(1, 1, 7, 9)
+    assert program.at.value == 2 and program.k.value == 7 and fake.calls_made() == 2
 
 
 def test_the_checks_stop_when_a_typed_runner_would_make_calls():
