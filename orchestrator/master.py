@@ -8,11 +8,14 @@ made only when due, typed_calls.py), the FMU files and instances (fmu_images.py)
 behind ``on_record(t, values)`` (the run driver and its recorder, driver.py) and manipulators
 (``manipulate``: an instance's calls routed through a function).
 
-The hot loop (``_run_phases``) makes one ctypes call per (instance, phase) and type with every
-argument prebuilt as a ctypes object, or, where every call of a phase is a plain FMI 2.0 one,
-one ctypes call for the whole phase (phase_calls.py: the same calls made by one C function),
-copies connected values with one numpy gather per ``set`` phase, and does no dict lookup or
-object creation.  It calls the FMI functions through a
+The hot loop makes, where the calls are plain FMI 2.0 ones, one ctypes call from one record to
+the next (``_through``; ``sample`` and ``advance`` one each, ``_run_program``): phase_calls.py's
+C loop makes the calls step after step, copies the connected values, checks that every value is
+finite and whether a phase's Integer and Boolean calls are due, and hands over to Python only
+where one of those needs it (``_python_op``).  Without the compiled C loop (``_run_phases``) it
+makes one ctypes call per (instance, phase) and type with every argument prebuilt as a ctypes
+object, with one numpy gather per ``set`` phase, and no dict lookup or object creation.  It
+calls the FMI functions through a
 ``ctypes.PyDLL`` view of each library, without ``argtypes``: no per-argument conversion, and the
 GIL stays held (our slaves are Python, so the pythonfmu wrapper would take it straight back).
 """
@@ -20,6 +23,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import ctypes
 import functools
 import gc
 import math
@@ -166,9 +170,15 @@ class Master:
         self._slots, self._islots, self._live_slots = plan.slots, plan.islots, plan.live_slots
         self._live, self._ones = self.buffer[:plan.live_slots], np.ones(plan.live_slots)
         self._output_order, self.record_slots = plan.output_order, plan.record_slots
+        # every recorded slot in one index (values(): one gather, then a slice per signal)
+        ends = np.cumsum([len(idx) for idx in self.record_slots.values()], dtype=int)
+        self._recorded = (np.concatenate([*self.record_slots.values(), np.zeros(0, np.intp)]),
+                          [(sig, int(end) - len(idx), int(end)) for (sig, idx), end
+                           in zip(self.record_slots.items(), ends)])
         self._typed_records = plan.typed_records
         self._t, self._h = plan.t, plan.h
-        self._epoch = [0]  # moves whenever typed values may have changed in ibuffer
+        # moves whenever typed values may have changed in ibuffer (an array: the C loop reads it)
+        self._epoch = np.zeros(1, dtype=np.int64)
         # the prologue reads every typed output, whatever the revisions say
         self._prologue = [p if p.typed is None or p.typed.guarded is None else p._replace(
             typed=p.typed._replace(guarded=None, always=tuple(range(len(p.typed.calls)))))
@@ -180,6 +190,7 @@ class Master:
             phases[:] = [p._replace(batch=phase_calls.batch(p.calls)) for p in phases]
         self._split()
         self._clocks = [c for c in (self._clock(live) for live in self.instances.values()) if c]
+        self._clock_program = self._clock_ops()
 
     def _image_of(self, instance: str) -> FMUImage:
         live = self.instances.get(instance)
@@ -190,6 +201,26 @@ class Master:
         """(instance, reader) of fmi2LastSuccessfulTime, or None where the FMU does not report it."""
         read = fmi.time_reader(live.slave, live.last_time(), live.image.raw, live.component)
         return None if read is None else (live, read)
+
+    def _clock_ops(self):
+        """The clocks as a ``phase_calls.Program`` (an FMI 2.0 clock read by C, another by
+        Python: a stop) and its clocks, or None without a compiled C loop."""
+        if not self._clocks or phase_calls.ops_runner() is None:
+            return None
+        from fmpy.fmi2 import fmi2LastSuccessfulTime
+
+        ops, keep = [], []
+        for live, _ in self._clocks:
+            raw = live.image.raw
+            if live.fmi == 2 and raw is not None and isinstance(live.component, ctypes.c_void_p):
+                reported = ctypes.c_double()
+                keep.append(reported)
+                ops.append(phase_calls.clock_op(raw.fmi2GetRealStatus, live.component,
+                                                fmi2LastSuccessfulTime, reported, self._t))
+            else:
+                keep.append(None)
+                ops.append(phase_calls.stop_op())
+        return phase_calls.Program(ops, keep), keep
 
     def has(self, instance: str, var: str) -> bool:
         """Whether the instance's FMU has the variable (another shard's instance: its role's)."""
@@ -204,11 +235,66 @@ class Master:
         return self._islots.get((instance, var))
 
     def _split(self) -> None:
-        """The schedule up to the record point (``sample``) and after it (``advance``)."""
+        """The schedule up to the record point (``sample``) and after it (``advance``), each
+        also as one program for the C loop (``_program``)."""
         cut = self.system.record_after + 1
         self._before, self._after = self._schedule[:cut], self._schedule[cut:]
         ex = self.system.exchange_at if self.on_exchange is not None else 0
         self._ahead, self._before = self._before[:ex], self._before[ex:]
+        self._programs = self._steps = None
+        if phase_calls.ops_runner() is not None:
+            before = len(self._before)
+            self._programs = (self._program(self._ahead), self._program(self._before, before),
+                              self._program(self._after),
+                              self._program(self._before + self._after, before))
+
+    def _program(self, phases, finite_at: int | None = None):
+        """``phases`` (and, before phase ``finite_at``, the check that every live value is
+        finite) as one ``phase_calls.Program``, what each op is: ``(kind, k, j)``, the op being
+        a "call" j of phase k, "typed": phase k's typed calls may be due, "phase": phase k made
+        by Python (a call that is not a plain FMI 2.0 one), "finite": a value is not finite;
+        ``phases``; for each op the doSteps made before it; the index of the op after the
+        finite check."""
+        ops, where, keep = [], [], []
+        buf = self.buffer
+        mark = None
+        for k, p in enumerate((*phases, None)):
+            if k == finite_at:
+                ops.append(phase_calls.finite_op(buf, self._live_slots))
+                where.append(("finite", None, None))
+                mark = len(ops)
+            if p is None:
+                break
+            made = phase_calls.entries(p.calls)
+            gather = p.gather
+            if made is None or (gather is not None  # (a slot both read and written: numpy's)
+                                and set(gather[0].tolist()) & set(gather[1].tolist())):
+                ops.append(phase_calls.stop_op())
+                where.append(("phase", k, None))
+            else:
+                if gather is not None:
+                    dst, src = (np.ascontiguousarray(a, dtype=np.intp) for a in gather)
+                    keep.append((dst, src))
+                    ops.append(phase_calls.gather_op(buf, dst, src))
+                    where.append(("gather", k, None))
+                for j, entry in enumerate(made):
+                    ops.append(phase_calls.call_op(entry))
+                    where.append(("call", k, j))
+                keep.append(p.calls)
+                if p.run_typed is not None:
+                    due = p.run_typed.due
+                    if due is None:
+                        ops.append(phase_calls.stop_op())
+                    elif due[0] == "epoch":
+                        ops.append(phase_calls.epoch_op(due[1], self._epoch))
+                    else:
+                        ops.append(phase_calls.changed_op(buf, *due[1:]))
+                    keep.append(due)
+                    where.append(("typed", k, None))
+        steps = [0]  # doSteps made by the C loop before each op (a "phase" op counts its own)
+        for kind, k, _ in where:
+            steps.append(steps[-1] + (kind == "call" and phases[k].stepping))
+        return phase_calls.Program(ops, keep), tuple(where), tuple(phases), tuple(steps), mark
 
     def manipulate(self, instance: str, call: str, manipulator) -> int:
         """Route every ``call`` ("fmi2SetReal", "fmi2GetReal", "doStep", "fmi2GetInteger", ...)
@@ -284,6 +370,80 @@ class Master:
                     args = calls[batch[4].value][1]
             self._raise_failed(calls, who, args, stepping, t, status if exc is None else None, exc)
 
+    def _run_program(self, program, t: float) -> None:
+        """Run a program (``_program``) at communication point t (``self._t`` already holds t):
+        the C loop runs until an op needs Python, Python does that op's work, the C loop goes on
+        after it."""
+        ops, where, phases, steps, _ = program
+        run, n = ops.run, ops.n
+        at = 0
+        while True:
+            try:
+                done = run(at)
+            except Exception as error:  # the slave's Python error, surfaced by PyDLL
+                done = ops.at.value
+                self.steps_done += steps[done] - steps[at]
+                self._python_op(program, done, t, error)
+            self.steps_done += steps[done] - steps[at]
+            if done == n:
+                return
+            self._python_op(program, done, t)
+            at = done + 1
+
+    def _python_op(self, program, done: int, t: float, error=None) -> None:
+        """What op ``done`` of a program stopped for: a call that failed (``error``: the Python
+        exception it left) raises its Fault, typed calls due or a Python phase are made, a
+        value that is not finite raises its Fault."""
+        ops, where, phases, _, _ = program
+        kind, k, j = where[done]
+        if error is None and kind == "typed":
+            phases[k].run_typed(t)
+        elif error is None and kind == "phase":
+            self._run_phases((phases[k],), t)
+        elif error is None and kind == "finite":
+            self._check_finite(t)
+        else:
+            p = phases[k]
+            self._raise_failed(p.calls, p.who, p.calls[j][1], False, t,
+                               ops.status.value if error is None else None, error)
+
+    @property
+    def through(self):
+        """``through(n, m, step, check)``: from step n's advance to step m's sample (with the
+        clocks if ``check``) as ``lockstep`` makes them one by one, by the C loop (``run_steps``)
+        while no op needs Python; None where there is no C loop or a shard exchanges values
+        every step."""
+        if self._programs is None or self.on_exchange is not None:
+            return None
+        return self._through
+
+    def _through(self, n: int, m: int, step: float, check: bool) -> None:
+        program = self._programs[3]
+        ops, _, _, steps, mark = program
+        if self._steps is None or self._steps[0] != step:
+            self._steps = step, ops.steps(self._t, step)
+        run, per = self._steps[1], steps[ops.n]
+        self._t.value = n * step
+        at, k = mark, n
+        while True:
+            try:
+                done = run(at, mark, k, m)
+            except Exception as error:  # the slave's Python error, surfaced by PyDLL
+                done, reached = ops.at.value, ops.k.value
+                self.steps_done += (reached - k) * per + steps[done] - steps[at]
+                self.t = reached * step
+                self._python_op(program, done, self.t, error)
+            reached = ops.k.value
+            end = mark if done == ops.n else done
+            self.steps_done += (reached - k) * per + steps[end] - steps[at]
+            self.t = reached * step
+            if done == ops.n:
+                break
+            self._python_op(program, done, self.t)
+            at, k = done + 1, reached
+        if check:
+            self._check_clocks(self.t)
+
     def typed_received(self) -> None:
         """Integer or Boolean values were written into ``ibuffer`` from outside (a shard's
         exchange): the next set phases look at them."""
@@ -322,12 +482,30 @@ class Master:
                         ("output", (inst, var)))
 
     def _check_clocks(self, t: float) -> None:
-        """Every slave that reports its time must have reached the master's."""
-        for live, read in self._clocks:
-            status, reported = read()
-            if status == 0 and abs(reported - t) > 1e-9 * max(1.0, abs(t)):
-                raise Fault(f"{live.name}: reports time {reported:g} s after stepping to t={t:g} s "
-                            f"(time does not advance)", live.name, t, ("clock", None))
+        """Every slave that reports its time must have reached the master's (``self._t`` holds
+        t): read by C where it can (``_clock_ops``), one by one by Python otherwise."""
+        if self._clock_program is None:
+            for live, read in self._clocks:
+                self._check_clock(live, *read(), t)
+            return
+        ops, reported = self._clock_program
+        at = 0
+        while at < ops.n:
+            done = ops.run(at)
+            if done == ops.n:
+                return
+            live, read = self._clocks[done]
+            if reported[done] is None:  # Python's to read
+                self._check_clock(live, *read(), t)
+            else:
+                self._check_clock(live, 0, reported[done].value, t)
+            at = done + 1
+
+    @staticmethod
+    def _check_clock(live: LiveInstance, status: int, reported: float, t: float) -> None:
+        if status == 0 and abs(reported - t) > 1e-9 * max(1.0, abs(t)):
+            raise Fault(f"{live.name}: reports time {reported:g} s after stepping to t={t:g} s "
+                        f"(time does not advance)", live.name, t, ("clock", None))
 
     def begin(self, step: float, resumed: bool = False) -> None:
         """Before the first step: the step size, and the outputs read before their first get
@@ -342,26 +520,40 @@ class Master:
         """Every signal at communication point t (the schedule up to the record point)."""
         self.t = t
         self._t.value = t
+        programs = self._programs
         if self.on_exchange is not None:  # a shard: the neighbour shards' values, first read next
-            self._run_phases(self._ahead, t)
+            if programs is None:
+                self._run_phases(self._ahead, t)
+            else:
+                self._run_program(programs[0], t)
             self.on_exchange(t)
-        self._run_phases(self._before, t)
-        self._check_finite(t)  # every step: the first bad output in call order is where a fault started
+        # then, every step, the finite check: the first bad output in call order is where a
+        # fault started
+        if programs is None:
+            self._run_phases(self._before, t)
+            self._check_finite(t)
+        else:
+            self._run_program(programs[1], t)  # with the check
         if check_clocks:
             self._check_clocks(t)
 
     def values(self) -> dict[str, np.ndarray]:
         """The recorded signals at the sampled point, per drifter (copies, float: an Integer
         such as the phase code as its float value, NaN where absent)."""
-        buf, ib = self.buffer, self.ibuffer
-        out = {sig: buf[idx] for sig, idx in self.record_slots.items()}
+        ib = self.ibuffer
+        slots, cuts = self._recorded
+        values = self.buffer[slots]
+        out = {sig: values[a:b] for sig, a, b in cuts}
         for sig, positions, islots in self._typed_records:
             out[sig][positions] = ib[islots]
         return out
 
     def advance(self, t: float) -> None:
         """From t to t + h: the rest of the schedule (set u, doStep, ...)."""
-        self._run_phases(self._after, t)
+        if self._programs is None:
+            self._run_phases(self._after, t)
+        else:
+            self._run_program(self._programs[2], t)
 
     def run(self, step: float, n_steps: int, record_every: int, on_record, on_progress=None,
             on_exchange=None, start: int = 0):
@@ -420,7 +612,7 @@ class Master:
     def loop_state(self) -> dict:
         """What the stepping loop holds besides the FMUs: the value buffers, the time, the steps."""
         return {"buffer": self.buffer.tobytes(), "ibuffer": self.ibuffer.tobytes(),
-                "t": self.t, "steps_done": self.steps_done, "epoch": self._epoch[0]}
+                "t": self.t, "steps_done": self.steps_done, "epoch": int(self._epoch[0])}
 
     def restore_loop(self, state: dict) -> None:
         buffer = np.frombuffer(state["buffer"], dtype=self.buffer.dtype)
