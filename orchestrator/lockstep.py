@@ -7,18 +7,23 @@ checkpoint taken at the record of step ``start`` begins with that step's ``advan
 
 Between two records the loop makes only ``advance`` and ``sample`` calls; a stepper whose
 ``through`` is not None (the FMI master with its C loop) makes them itself, from one record to
-the next, when there is no ``on_progress`` to call after every step.
+the next; with an ``on_progress`` (a progress bar) in stretches of at most ``PROGRESS_STEPS``
+steps, ``on_progress`` called after each (a step-by-step stepper calls it after every step).
 """
 from __future__ import annotations
+
+PROGRESS_STEPS = 128  #: steps between two progress calls on a stepper's own loop (a bar's tick)
 
 
 def lockstep(stepper, step: float, n_steps: int, record_every: int, on_record,
              on_progress=None, start: int = 0) -> float | None:
     """Run n_steps steps; returns the time at which on_record asked to stop, else None."""
-    through = getattr(stepper, "through", None) if on_progress is None else None
+    through = getattr(stepper, "through", None)
     if through is None:
         def through(n, m, step, check):
             one_by_one(stepper, n, m, step, check, on_progress)
+    elif on_progress is not None:
+        through = _reporting(through, on_progress)
 
     if not start:  # (resumed: step start was sampled and recorded before)
         stepper.sample(0 * step, False)
@@ -32,6 +37,18 @@ def lockstep(stepper, step: float, n_steps: int, record_every: int, on_record,
             return m * step
         n = m
     return None
+
+
+def _reporting(through, on_progress):
+    """``through`` in stretches of PROGRESS_STEPS, ``on_progress`` after each: the clocks are
+    checked where the whole stretch would have checked them, at its end."""
+    def stretches(n, m, step, check):
+        while n < m:
+            k = min(n + PROGRESS_STEPS, m)
+            through(n, k, step, check and k == m)
+            on_progress(k)
+            n = k
+    return stretches
 
 
 def one_by_one(stepper, n: int, m: int, step: float, check: bool, on_progress=None) -> None:

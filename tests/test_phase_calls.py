@@ -13,7 +13,7 @@ import sysconfig
 import numpy as np
 import pytest
 
-from orchestrator import mission, phase_calls, system
+from orchestrator import lockstep, mission, phase_calls, system
 from orchestrator.master import Master
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -285,3 +285,37 @@ def test_the_typed_calls_are_made_when_due_as_without_programs(fmus, monkeypatch
     made, steps, phases = typed_calls("program")
     assert any(phases) and max(t for t, *_ in made) > 170  # made again when the phases changed
     assert typed_calls("one by one") == (made, steps, phases)
+
+
+def test_a_progress_bar_keeps_the_c_loop_and_the_same_records(fmus, monkeypatch):
+    """With ``on_progress`` (a terminal's progress bar) the master still steps in its C loop, in
+    stretches of at most PROGRESS_STEPS between records further apart than that: the records
+    are the bits of a run without it, the progress reaches every stretch's end in order and
+    ends at the last step."""
+    m = mission.load(ROOT / "examples" / "fig2_rendezvous.toml",
+                     ["simulation.stop_time=40", "simulation.record_interval=30"])
+
+    def run(on_progress):
+        master = Master(system.build(m), fmus)
+        rows, stretches = [], []
+        try:
+            master.setup(0.0, 40.0)
+            fast = master._through
+            monkeypatch.setattr(master, "_through", lambda n, k, *a: stretches.append((n, k))
+                                or fast(n, k, *a))
+            master.run(m.simulation.step, m.simulation.n_steps, m.simulation.record_every,
+                       lambda t, v: rows.append((t, {k: x.copy() for k, x in v.items()})),
+                       on_progress)
+        finally:
+            master.close()
+        return rows, stretches, master.steps_done
+
+    plain, whole, steps = run(None)
+    done = []
+    rows, stretches, steps_with = run(done.append)
+    assert steps_with == steps > 0 and len(rows) == len(plain) == 3
+    for (t, a), (u, b) in zip(rows, plain):
+        assert t == u and all(a[key].tobytes() == b[key].tobytes() for key in a), t
+    assert len(whole) == 2 and len(stretches) > 3  # split between the records 0, 300, 400
+    assert done == [k for _, k in stretches] and done[-1] == m.simulation.n_steps
+    assert all(0 < k - n <= lockstep.PROGRESS_STEPS for n, k in stretches)
