@@ -12,7 +12,8 @@ any other FMU's is written by the first process that reads it.
 The folder is ``$DRIFTERS_CACHE_DIR``, else ``$XDG_CACHE_HOME/drifters/model-descriptions``,
 else ``~/.cache/drifters/model-descriptions``.  A missing, read-only or damaged cache only costs
 the parse: any failure to read an entry parses the description, any failure to write one is
-ignored; entries are written whole (a temporary file renamed into place).  The entries are
+ignored; entries are written whole (a temporary file renamed into place).  The folder keeps the
+``MAX_ENTRIES`` most recently used entries (each is ~0.1 MB; every rebuild of an FMU adds one).  The entries are
 pickles: the folder is the user's own (made 0700), as trusted as the user's site-packages.
 """
 from __future__ import annotations
@@ -26,6 +27,7 @@ import zipfile
 from pathlib import Path
 
 FORMAT = b"drifters-model-description-1"  #: the entries' layout; another one makes other names
+MAX_ENTRIES = 64  #: entries kept, the most recently used (a write removes the oldest beyond)
 
 
 def directory() -> Path:
@@ -68,6 +70,7 @@ def read(description: bytes):
         with open(path, "rb") as f:
             stored, md = pickle.load(f)
         if stored == name:
+            _touch(path)
             return md
     except Exception:  # noqa: BLE001 - missing, unreadable, damaged, of another fmpy: parse
         pass
@@ -89,5 +92,30 @@ def _write(path: Path, name: str, md) -> None:
         finally:
             if os.path.exists(tmp):
                 os.unlink(tmp)
+        _prune(path.parent)
     except Exception:  # noqa: BLE001 - read-only, full, not picklable: the next run parses again
         pass
+
+
+def _touch(path: Path) -> None:
+    """Mark an entry used (its modification time: what ``_prune`` keeps by)."""
+    try:
+        os.utime(path)
+    except OSError:
+        pass
+
+
+def _prune(folder: Path) -> None:
+    """Remove the least recently used entries beyond MAX_ENTRIES (another process may be
+    removing the same ones: a vanished file is fine)."""
+    entries = []
+    for entry in folder.glob("*.pickle"):
+        try:
+            entries.append((entry.stat().st_mtime_ns, entry))
+        except OSError:
+            pass
+    for _, entry in sorted(entries, reverse=True)[MAX_ENTRIES:]:
+        try:
+            entry.unlink()
+        except OSError:
+            pass

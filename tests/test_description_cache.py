@@ -3,6 +3,7 @@ the same description as fmpy reads, never another description's, and a cache tha
 read-only or damaged costs only the parse."""
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import zipfile
@@ -113,3 +114,21 @@ def test_a_build_leaves_its_fmus_descriptions_in_the_cache(fmus):
     for fmu in fmus.values():
         entry = description_cache.directory() / f"{description_cache.key(_xml(fmu))}.pickle"
         assert entry.is_file(), fmu
+
+
+def test_the_folder_keeps_the_most_recently_used_entries(fmus, cache, monkeypatch):
+    """Every rebuild adds an entry: beyond MAX_ENTRIES the least recently used go, and an
+    entry read (not written) again counts as used."""
+    monkeypatch.setattr(description_cache, "MAX_ENTRIES", 3)
+    xml = _xml(fmus["wave_field"])
+    versions = [xml.replace(b'modelName="', b'modelName="V%d' % i, 1) for i in range(5)]
+    names = [description_cache.key(v) for v in versions]
+    for i, v in enumerate(versions[:3]):
+        description_cache.read(v)
+        stamp = 1_000_000_000 + i  # distinct times, oldest first, whatever the clock's grain
+        os.utime(cache / f"{names[i]}.pickle", (stamp, stamp))
+    description_cache.read(versions[0])  # used again: now the newest
+    description_cache.read(versions[3])  # a fourth: the least recently used (V1) goes
+    left = {p.stem for p in cache.glob("*.pickle")}
+    assert left == {names[0], names[2], names[3]}
+    assert description_cache.read(versions[1]).modelName.startswith("V1")  # parsed again
