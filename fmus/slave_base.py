@@ -351,10 +351,6 @@ class Slave(Fmi2Slave, metaclass=_DeclaredOnce):
         for sig in signals.SAMPLE:  # optional in the contract: the sample's own stamps
             self.output(sig.name, f"{sig.description} (this FMU's time, its x, z inputs)", sig.unit)
 
-    def stamp_probe(self):
-        """The ocean's flow outputs are at its current time and its position inputs: say so."""
-        self.t_sample, self.x_sample, self.z_sample = self._time, self.x, self.z
-
     def gradient_inputs(self):
         """The vehicle's optional inputs: the flow's partial derivatives at the drifter (0 when
         nothing is connected: the water velocity is then held over the step)."""
@@ -676,6 +672,8 @@ class OceanSlave(Slave):
         self._ocean = currents.ocean_with_current(self.OCEAN, self)
 
     def refresh(self):
-        self.stamp_probe()
+        t, x, z = self._time, self.x, self.z
+        # the flow outputs are at the block's time and its position inputs: the stamps say so
+        self.t_sample, self.x_sample, self.z_sample = t, x, z
         (self.fx, self.fz, self.dfx_dx, self.dfx_dz, self.dfx_dt, self.dfz_dx, self.dfz_dz,
-         self.dfz_dt) = self._ocean.flow_and_gradient(self.x, self.z, self._time)
+         self.dfz_dt) = self._ocean.flow_and_gradient(x, z, t)

@@ -3,8 +3,9 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, strategies as st
 
-from fmus.model import vehicle
+from fmus.model import numerics, vehicle
 from fmus.model.ocean import Mode1Wave
 
 H, ALPHA, K, OMEGA = 100.0, 10.0, 2 * math.pi / 50, 2 * math.pi / 50
@@ -13,6 +14,26 @@ H, ALPHA, K, OMEGA = 100.0, 10.0, 2 * math.pi / 50, 2 * math.pi / 50
 def same(a, b):
     """Equal as IEEE doubles, bit for bit (so -0.0 != 0.0 and nan == nan)."""
     return np.array(a, dtype=float).tobytes() == np.array(b, dtype=float).tobytes()
+
+
+def test_math_for_picks_numpy_only_for_arrays():
+    assert numerics.math_for(1.0, -2.0, 3.0) is numerics.ScalarMath
+    assert numerics.math_for(np.float64(1.0), 2, 3.0) is numerics.ScalarMath
+    for arrays in ((np.zeros(3), 1.0), (1.0, 2.0, np.array(0.5)), (np.float64(1.0), np.ones(2))):
+        assert numerics.math_for(*arrays) is numerics.ArrayMath
+
+
+@given(x=st.floats(), lo=st.floats(-1e6, 0.0), width=st.floats(0.0, 1e6))
+def test_clip_gives_floats_what_the_namespaces_give(x, lo, width):
+    """numerics.clip's float path is ScalarMath.clip bit for bit (a float out), its other
+    inputs take math_for's namespace: the same values as np.clip."""
+    hi = lo + width
+    got = numerics.clip(x, lo, hi)
+    assert type(got) is float and same(got, numerics.ScalarMath.clip(x, lo, hi))
+    assert np.array_equal(got, np.clip(x, lo, hi), equal_nan=True)
+    assert same(numerics.clip(np.float64(x), lo, hi), got)
+    array = np.array([x, lo - 1.0, hi + 1.0, 0.5 * (lo + hi)])
+    assert same(numerics.clip(array, lo, hi), np.clip(array, lo, hi))
 
 
 VEHICLES = {"lagrangian": vehicle.Lagrangian(), "drag": vehicle.LinearDrag(4.0),

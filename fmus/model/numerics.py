@@ -30,9 +30,16 @@ class ArrayMath:
 def math_for(*values):
     """math for plain floats, numpy as soon as one argument is an array."""
     for v in values:
-        if isinstance(v, np.ndarray):
+        if type(v) is not float and isinstance(v, np.ndarray):  # a float: no numpy lookup
             return ArrayMath
     return ScalarMath
+
+
+def clip(x, lo, hi):
+    """x clipped to [lo, hi], float or array (ScalarMath.clip, np.clip)."""
+    if type(x) is float:  # the FMUs' per-step path: no namespace lookup
+        return lo if x < lo else hi if x > hi else x
+    return math_for(x).clip(x, lo, hi)
 
 
 def sgn(x):

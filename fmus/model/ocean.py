@@ -86,8 +86,13 @@ class Mode1Wave(Ocean):
         return self._gradient(*self._trig(x, z, t))
 
     def flow_and_gradient(self, x, z, t):
-        trig = self._trig(x, z, t)  # shared: the FMU's per-step call
-        return self._flow(*trig) + self._gradient(*trig)
+        """The FMU's per-step call: one _trig, _flow's and _gradient's products written out in
+        one tuple (the same operations, in the same order: tests/test_oceans.py holds them bit
+        for bit)."""
+        cq, sq, ct, st = self._trig(x, z, t)
+        a, b, c, d, e, f = self._g
+        return (self._fx * cq * st, self._fz * sq * ct, a * cq * ct, b * sq * st, c * cq * ct,
+                d * sq * st, e * cq * ct, f * sq * st)
 
 
 class TwoLayerWave(Ocean):

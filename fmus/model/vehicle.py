@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from .numerics import math_for, sgn
+from .numerics import clip, math_for, sgn
 
 LAGRANGIAN = 0  #: FMU encoding of the first-order model (3): the drifter moves with the water
 DRAG = 1  #: FMU encoding of the second-order model (2): linear (Stokes) drag
@@ -47,7 +47,7 @@ class Engine:
     (dV > 0, buoyancy up) costs (p_atm + rho g (-z)) dV / ``efficiency`` [J]; letting it back
     in through the valve is free."""
 
-    __slots__ = ("u_max", "tau", "pump_rate", "volume", "efficiency", "slew")
+    __slots__ = ("u_max", "tau", "pump_rate", "volume", "efficiency", "slew", "pumped")
 
     def __init__(self, u_max=NO_LIMIT, tau=0.0, pump_rate=0.0, volume=0.0, efficiency=0.0):
         self.u_max = NO_LIMIT if u_max is None else float(u_max)
@@ -56,13 +56,10 @@ class Engine:
         self.efficiency = float(efficiency)
         limited = self.pump_rate > 0.0 and self.volume > 0.0 and self.u_max > 0.0
         self.slew = self.pump_rate * self.u_max / self.volume if limited else 0.0
-
-    @property
-    def pumped(self) -> bool:
-        """True if the engine has a pump model (a rate limit or an energy budget): its set
-        point is then a state of its own."""
-        return self.slew > 0.0 or (self.efficiency > 0.0 and self.volume > 0.0
-                                   and self.u_max > 0.0)
+        #: True if the engine has a pump model (a rate limit or an energy budget): its set
+        #: point is then a state of its own (an attribute: a vehicle FMU reads it every step)
+        self.pumped = self.slew > 0.0 or (self.efficiency > 0.0 and self.volume > 0.0
+                                          and self.u_max > 0.0)
 
     def command(self, u):
         """The vertical speed through the water the engine can be asked for: u clipped to
@@ -70,7 +67,7 @@ class Engine:
         u_max = self.u_max
         if u_max <= 0.0:
             return u
-        return math_for(u, u_max).clip(u, -u_max, u_max)
+        return clip(u, -u_max, u_max)
 
     def step(self, u_state, u, dt, _exp=math.exp):
         """(speed at the end of the step, mean speed over it) [m/s] holding the command u over
@@ -225,8 +222,9 @@ class Vehicle:
     def validate(self) -> None:
         """ValueError if the parameters leave the model undefined."""
 
-    def _z(self, z, fz, u, dt, H, rz, half, m):
-        return m.clip(z + (fz + u) * dt + rz * half, -H, 0.0)
+    @staticmethod
+    def _z(z, fz, u, dt, H, rz, half):
+        return clip(z + (fz + u) * dt + rz * half, -H, 0.0)
 
 
 class Lagrangian(Vehicle):
@@ -236,9 +234,8 @@ class Lagrangian(Vehicle):
 
     def step(self, x, z, v, fx, fz, u, dt, H, rx=0.0, rz=0.0):
         """x gains fx dt + rx dt^2/2 (exact for the linearly extrapolated water)."""
-        m = math_for(x, z, v)
         half = 0.5 * dt * dt
-        return x + fx * dt + rx * half, self._z(z, fz, u, dt, H, rz, half, m), fx + rx * dt
+        return x + fx * dt + rx * half, self._z(z, fz, u, dt, H, rz, half), fx + rx * dt
 
     def velocity(self, v_state, fx):
         return fx
@@ -284,7 +281,7 @@ class LinearDrag(Vehicle):
         lag = rx / c
         q = v - fx + lag
         x_new = x + fx * dt + rx * half - lag * dt + q * (1.0 - decay) / c
-        return x_new, self._z(z, fz, u, dt, H, rz, half, m), fx + rx * dt - lag + q * decay
+        return x_new, self._z(z, fz, u, dt, H, rz, half), fx + rx * dt - lag + q * decay
 
     def velocity(self, v_state, fx):
         return v_state
