@@ -83,6 +83,7 @@ class Drifter(Slave):
             self.v = self.a = 0.0
             return
         fx, _ = self._flow_here(2.0 * self._last_dt)
-        self.v = self.vehicle.velocity(self._vs, fx)
+        veh = self.vehicle
+        self.v = veh.velocity(self._vs, fx)
         # Lagrangian: the flow's change along the path over the last step (not used by the laws)
-        self.a = self.vehicle.acceleration(self._vs, fx, self._fx_held, self._last_dt)
+        self.a = veh.acceleration(self._vs, fx, self._fx_held, self._last_dt)

@@ -10,6 +10,7 @@ wave propagation, z is height, surface z = 0, bottom z = -H.
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 
@@ -194,7 +195,7 @@ class WaveSuperposition(Ocean):
     def _sum(parts, n):
         total = (0.0,) * n
         for part in parts:
-            total = tuple(g + h for g, h in zip(total, part))
+            total = tuple(map(operator.add, total, part))  # total + part, term by term
         return total
 
     def flow(self, x, z, t):
