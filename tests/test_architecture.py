@@ -29,7 +29,8 @@ def test_nothing_in_fmus_imports_the_master_or_leaves_the_package_absolutely():
 
 def test_the_model_needs_numpy_and_the_standard_library_only():
     allowed = {"numpy", "math", "array", "collections", "dataclasses", "__future__", "typing",
-               "hashlib", "struct"}  # the link's counter-based draws (fmus/model/link.py)
+               "hashlib", "struct",  # the link's counter-based draws (fmus/model/link.py)
+               "operator"}  # the superposition's term-by-term sums (fmus/model/ocean.py)
     for path in (FMUS / "model").rglob("*.py"):
         assert _imports(path) <= allowed, (path, _imports(path) - allowed)
 
