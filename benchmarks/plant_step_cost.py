@@ -55,9 +55,9 @@ def round_(steps):
     for _ in range(steps):
         i = step[0]
         step[0] += 1
-        t = i * dt
         u = 0.01 * ((i % 7) - 3)
         for ocean, drifter in fleet:
+            t = drifter._time  # the time both slaves' doStep made (the stamps then match)
             ocean.x, ocean.z, ocean._time = drifter.x, drifter.z, t
             a = pc(); ocean.refresh(); b = pc()
             for name in FLOW:
