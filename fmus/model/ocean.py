@@ -10,6 +10,7 @@ wave propagation, z is height, surface z = 0, bottom z = -H.
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 
@@ -86,8 +87,13 @@ class Mode1Wave(Ocean):
         return self._gradient(*self._trig(x, z, t))
 
     def flow_and_gradient(self, x, z, t):
-        trig = self._trig(x, z, t)  # shared: the FMU's per-step call
-        return self._flow(*trig) + self._gradient(*trig)
+        """The FMU's per-step call: one _trig, _flow's and _gradient's products written out in
+        one tuple (the same operations, in the same order: tests/test_oceans.py holds them bit
+        for bit)."""
+        cq, sq, ct, st = self._trig(x, z, t)
+        a, b, c, d, e, f = self._g
+        return (self._fx * cq * st, self._fz * sq * ct, a * cq * ct, b * sq * st, c * cq * ct,
+                d * sq * st, e * cq * ct, f * sq * st)
 
 
 class TwoLayerWave(Ocean):
@@ -189,7 +195,7 @@ class WaveSuperposition(Ocean):
     def _sum(parts, n):
         total = (0.0,) * n
         for part in parts:
-            total = tuple(g + h for g, h in zip(total, part))
+            total = tuple(map(operator.add, total, part))  # total + part, term by term
         return total
 
     def flow(self, x, z, t):
