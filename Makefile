@@ -56,6 +56,7 @@ bench: fmus
 	$(BIN)/python benchmarks/shard_cost.py
 	$(BIN)/python benchmarks/export_library_cost.py
 	$(BIN)/python benchmarks/libcosim_cost.py
+	$(BIN)/python benchmarks/plant_step_cost.py
 	$(BIN)/python benchmarks/startup_cost.py
 
 hosts: fmus  # exit sweeps in every host, ours vs pythonfmu's binary (docs/hosts.md; ~30 min)
