@@ -15,7 +15,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from fmus.model import control, vehicle
+from fmus.model import control, mode_law, stratification, vehicle
 
 H = 100.0
 C_LIN, C_QUAD = 4.0, 40.0
@@ -170,6 +170,53 @@ def test_the_paper_law_is_laws_9_14_and_12(name, t, x, z, v, a, fz, xl, vl, al, 
     u_want, e_want = depth_law(z, fz, w_want, w_dot)
     assert e == pytest.approx(e_want, rel=1e-12, abs=1e-14)
     assert u == pytest.approx(u_want, rel=1e-9, abs=1e-9)
+
+
+class _CalledAgreement(vehicle.Lagrangian):
+    """The first-order model with its agreement called like any other vehicle's (y = x): the
+    Law's general path, which ``Law.disagreement`` skips for the Lagrangian model."""
+
+    def agreement(self, x, v, a):
+        return super().agreement(x, v, a)
+
+
+def _law(kind, veh):
+    if kind == "paper":
+        return control.Law(veh, A, C, M, H)
+    profile = stratification.Profile([-H, -40.0, 0.0], [1e-5, 4e-4, 1e-5], H)  # a pycnocline
+    law = mode_law.ModeLaw(veh, A, C, M, H, profile)
+    law.adopt((10.0, 0.05, 0.0, 0.0))
+    return law
+
+
+@pytest.mark.parametrize("kind", ["paper", "mode"])
+@pytest.mark.parametrize("name", ["lagrangian", "drag"])
+@pytest.mark.parametrize("scalar", [float, np.float64])
+def test_the_paper_law_is_its_parts_to_the_last_bit(kind, name, scalar):
+    """``paper`` writes ``virtual`` out, and ``disagreement`` reads law (9)'s positions without
+    calling the vehicle: the same numbers as the law composed of its parts (``depth`` then
+    ``track``, the law's own: a mode's law has others), with the vehicle's agreement called,
+    bit for bit, on 2000 random states (also on numpy scalars, as the monolithic reference
+    passes them)."""
+    law = _law(kind, vehicle.by_name(name, C_LIN))
+    called = _law(kind, _CalledAgreement() if name == "lagrangian" else
+                  vehicle.by_name(name, C_LIN))
+    assert law._positions == (name == "lagrangian") and not called._positions
+    rng = np.random.default_rng(5)
+    for _ in range(2000):
+        wave = (10.0, *rng.uniform(0.01, 0.3, 2), rng.uniform(-3.0, 3.0))
+        t, z = rng.uniform(0.0, 2000.0), rng.uniform(-99.9, -0.1)
+        x, xl, xr = (scalar(q) for q in rng.uniform(-100.0, 100.0, 3))
+        v, a, fz, vl, al, vr, ar = (scalar(q) for q in rng.normal(0.0, 0.5, 7))
+        hl, hr = (float(q) for q in rng.integers(0, 2, 2))
+        got = law.paper(t, wave, x, z, v, a, fz, xl, vl, al, xr, vr, ar, hl, hr)
+        s, s_dot = called.disagreement(x, v, a, xl, vl, al, xr, vr, ar, hl, hr)
+        assert (s, s_dot) == law.disagreement(x, v, a, xl, vl, al, xr, vr, ar, hl, hr)
+        _, k, omega, phi = wave
+        theta = k * x - omega * t + phi
+        w, w_dot = called.virtual(s, s_dot, math.sin(theta), math.cos(theta), k * v - omega)
+        want = called.track(called.depth(z), fz, w, w_dot)
+        assert [float(q).hex() for q in got] == [float(q).hex() for q in want]
 
 
 @settings(max_examples=150, deadline=None)

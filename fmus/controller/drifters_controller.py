@@ -10,6 +10,9 @@ from ..model import autonomy, link, relative, sampling, signals
 from ..model.settings import APPENDED_PARAMETERS, LEADING_PARAMETERS, Settings, default_parameters
 from ..slave_base import Slave
 
+#: the broadcast's flags and counts (its Integer and Boolean outputs), as one tuple
+_FLAGS = operator.attrgetter(*(s.name for s in signals.BROADCAST if s.type != signals.REAL))
+
 class Controller(Slave):
     author = "drifters project"
     description = ("Distributed controller of one drifter: wave estimation, consensus, rendezvous "
@@ -57,9 +60,6 @@ class Controller(Slave):
         # the broadcast's flags and counts change a few times a mission: say when, so that a
         # master need not read them at every step (signals.DISCRETE_REVISION)
         self.revision_output(derived=False)
-        flags = operator.attrgetter(*(s.name for s in signals.BROADCAST if s.type != signals.REAL))
-        # the typed outputs' values: the broadcast's flags and counts, and recover
-        self._discrete = lambda logic: (flags(logic.broadcast), logic.recover)
         self.failure = ""
         self.register_variable(String("failure", causality=Fmi2Causality.output,
                                       variability=Fmi2Variability.discrete,
@@ -80,7 +80,10 @@ class Controller(Slave):
     def start(self):
         self.logic = autonomy.DrifterLogic(Settings.from_parameters(self))
         self.discrete_revision += 1.0  # a new logic: its broadcast may differ from what was read
-        self._shown = self._discrete(self.logic)  # the flags and counts at that revision
+        # the typed outputs' values at that revision: the flags and counts, and recover, as of
+        # the logic's own revision
+        self._shown = (_FLAGS(self.logic.broadcast), self.logic.recover)
+        self._seen = self.logic.revision
         # the broadcast outputs are the logic's own Broadcast, read in place at every get
         for name in autonomy.BROADCAST:
             self.route(name, self.logic.broadcast)
@@ -141,35 +144,50 @@ class Controller(Slave):
 
     def advance(self, t, dt):
         self._dt = dt
+        logic = self.logic
         stamps = ((self.t_sent_left, self.v_left, self.a_left, self.t_sent_right, self.v_right,
-                   self.a_right) if self.logic.s.links else None)
-        self.logic.advance(t, dt, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.x_right,
-                           self._heard["left"], self._heard["right"], self._sample(dt),
-                           ranges=self.ranges(), stamps=stamps)
-        now = self._discrete(self.logic)  # only the logic writes its broadcast and recover
-        if now != self._shown:
-            self._shown = now
-            self.discrete_revision += 1.0
-        self.failure = self.logic.failure
-        self.recover = self.logic.recover
+                   self.a_right) if logic.s.links else None)
+        # the estimator's sample (none outside the estimation: _sample's first test, inline)
+        sample = (None if self.t_sample <= sampling.NO_STAMP or logic.phase != autonomy.ESTIMATE
+                  else self._sample(dt))
+        logic.advance(t, dt, self.x, self.z, self.v, self.a, self.fz, self.x_left, self.x_right,
+                      self._heard["left"], self._heard["right"], sample,
+                      ranges=None if logic.observer is None else self.ranges(), stamps=stamps)
+        if logic.revision != self._seen:  # only the logic writes its broadcast and recover,
+            self._seen = logic.revision  # and says when a flag or count may have changed
+            now = (_FLAGS(logic.broadcast), logic.recover)
+            if now != self._shown:
+                self._shown = now
+                self.discrete_revision += 1.0
+            self.recover = logic.recover
+        self.failure = logic.failure
 
     def refresh(self):
-        if self.logic is None:
+        logic = self.logic
+        if logic is None:
             return
-        absolute = self._absolute()
+        absolute = logic.observer is None or logic.phase == autonomy.ESTIMATE  # _absolute()
         x, z, v, xl, vl, xr, vr = (self.x, self.z, self.v, self.x_left, self.v_left, self.x_right,
                                    self.v_right)
-        late = self._time - self._t_in
-        fz = self._fz_at(self._t_in, x if absolute else None, z)
+        t_in = self._t_in
+        late = self._time - t_in
+        t_s = self.t_sample
+        if t_s <= sampling.NO_STAMP or (t_s == t_in and self.z_sample == z
+                                        and (not absolute or self.x_sample == x)):
+            fz = self.fz  # _fz_at's first test, inline: no stamp, or taken here and now
+        else:
+            fz = self._fz_at(t_in, x if absolute else None, z)
         if late != 0.0:
             # inputs set before the last step (a Jacobi master): the state they describe, brought
             # to this FMU's time to first order (own depth rate: the flow plus the last command),
             # and fz to where that puts the drifter
             x, z, v = x + v * late, z + (fz + self.u) * late, v + self.a * late
-            if not self.logic.s.links:  # over links their send times say how old they are
+            if not logic.s.links:  # over links their send times say how old they are
                 xl, vl = xl + vl * late, vl + self.a_left * late
                 xr, vr = xr + vr * late, vr + self.a_right * late
             fz = self._fz_at(self._time, x if absolute else None, z)
-        self.u, self.w, self.e = self.logic.command(
+        # (the ranges: read by the relative laws only, which have an observer)
+        self.u, self.w, self.e = logic.command(
             self._time, x, z, v, self.a, fz, xl, vl, self.a_left, xr, vr, self.a_right,
-            self.t_sent_left, self.t_sent_right, ranges=self.ranges())
+            self.t_sent_left, self.t_sent_right,
+            ranges=None if logic.observer is None else self.ranges())

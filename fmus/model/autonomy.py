@@ -78,6 +78,9 @@ class DrifterLogic:
     def __init__(self, s: Settings):
         self.s = s
         self.broadcast = Broadcast()
+        #: changes (at least) whenever a flag or count of the broadcast or the phase does: its
+        #: owner compares those only then (the FMU's discrete_revision, per step no more)
+        self.revision = 0
         self.phase_end: dict[int, float] = {}
         self.failure = ""
         self.params = None  # (alpha, k, omega, phi) the laws use
@@ -88,6 +91,7 @@ class DrifterLogic:
         self.track = collections.deque()  # over links: own (t, x) back to the oldest held message
         self.z_hold = None
         self.formation = None  # ascent = TOGETHER: the fleet's common depth schedule
+        self._has = float(s.has_left), float(s.has_right)  # the laws' has_left, has_right
         self.sensors = sensors.Sensors(s.noise, s.seed, dict(zip(sensors.SIGNALS, s.scales)))
         # the controller's model of its vehicle, chosen once from the Settings, and its law
         self.vehicle = vehicle.from_code(s.model, s.cd_over_m, vehicle.Engine(s.u_max))
@@ -185,37 +189,36 @@ class DrifterLogic:
             xl, vl, al, hl = self.heard(t, xl, vl, al, tl, s.has_left)
             xr, vr, ar, hr = self.heard(t, xr, vr, ar, tr, s.has_right)
         else:
-            hl, hr = float(s.has_left), float(s.has_right)
+            hl, hr = self._has
         if self.nav is not None:  # the controller acts on what its sensors give
             x, z, v, a = self.nav.sensed(t, x, z, v, a)
             fz = self.nav.vertical(t, fz)
-        if self.formation is not None and self.phase in (RENDEZVOUS, SURFACE):  # held, rising
+        phase = self.phase
+        if self.formation is not None and (phase == RENDEZVOUS or phase == SURFACE):  # held, rising
             u, w, e = self.formation.command(t, z, fz), 0.0, 0.0
-        elif self.observer is not None and self.phase == RENDEZVOUS:
-            u, w, e = self._relative_command(t, z, fz, ranges)
-        else:
-            u, w, e = self._command(t, x, z, v, a, fz, xl, vl, al, xr, vr, ar, hl, hr)
-        if self.s.u_max is not None:  # (no limit: nothing to clip)
+        elif phase == RENDEZVOUS:
+            if self.observer is not None:
+                u, w, e = self._relative_command(t, z, fz, ranges)
+            elif self.nw is not None:
+                u, w, e = self.law.superposed(t, self.nw, x, z, v, a, fz, xl, vl, al, xr, vr, ar,
+                                              hl, hr)
+            elif self.layers is not None:
+                u, w, e = self.law.layered(self.layers, t, z, fz, s.keep_gain)
+            else:
+                u, w, e = self.law.paper(t, self.params, x, z, v, a, fz, xl, vl, al, xr, vr, ar,
+                                         hl, hr)
+        elif phase == SURFACE:
+            u, w, e = -fz + s.M, 0.0, 0.0
+        elif phase == DONE:
+            u, w, e = -fz, 0.0, 0.0
+        else:  # estimating, agreeing (or failed): keep the estimator's depth, then the last one
+            target = self.estimator.target_depth() if phase == ESTIMATE else self.z_hold
+            if target is None:
+                target = z
+            u, w, e = control.depth_keeping_command(z, target, fz, s.keep_gain, s.M), 0.0, 0.0
+        if s.u_max is not None:  # (no limit: nothing to clip)
             u = self.vehicle.engine.command(u)
         return u, w, e
-
-    def _command(self, t, x, z, v, a, fz, xl, vl, al, xr, vr, ar, hl, hr):
-        s = self.s
-        phase = self.phase
-        if phase == RENDEZVOUS and self.nw is not None:
-            return self.law.superposed(t, self.nw, x, z, v, a, fz, xl, vl, al, xr, vr, ar, hl, hr)
-        if phase == RENDEZVOUS and self.layers is not None:
-            return self.law.layered(self.layers, t, z, fz, s.keep_gain)
-        if phase == RENDEZVOUS:
-            return self.law.paper(t, self.params, x, z, v, a, fz, xl, vl, al, xr, vr, ar, hl, hr)
-        if phase == SURFACE:
-            return -fz + s.M, 0.0, 0.0
-        if phase == DONE:
-            return -fz, 0.0, 0.0
-        target = self.estimator.target_depth() if phase == ESTIMATE else self.z_hold
-        if target is None:
-            target = z
-        return control.depth_keeping_command(z, target, fz, s.keep_gain, s.M), 0.0, 0.0
 
     def _keeps(self):
         """(U, d'(z_c)) for the formation's cluster keeping: the laws whose depth is
@@ -291,11 +294,16 @@ class DrifterLogic:
             fz = self.nav.vertical(t, fz)
         if self.observer is not None:
             self._observe(t, z, fz, ranges)
-        b.count_L = left.count_L + 1.0 if s.has_left else 0.0
-        b.count_R = right.count_R + 1.0 if s.has_right else 0.0
-        n = int(round(b.count_L + b.count_R)) + 1
-        b.estimated_L, b.estimated_R = chain(self.phase >= CONSENSUS, left.estimated_L,
-                                             right.estimated_R, s.has_left, s.has_right)
+        count_L = left.count_L + 1.0 if s.has_left else 0.0
+        count_R = right.count_R + 1.0 if s.has_right else 0.0
+        n = int(round(count_L + count_R)) + 1
+        estimated_L, estimated_R = chain(self.phase >= CONSENSUS, left.estimated_L,
+                                         right.estimated_R, s.has_left, s.has_right)
+        if (count_L != b.count_L or count_R != b.count_R or estimated_L != b.estimated_L
+                or estimated_R != b.estimated_R):
+            self.revision += 1
+        b.count_L, b.count_R, b.estimated_L, b.estimated_R = (count_L, count_R, estimated_L,
+                                                              estimated_R)
         phase = self.phase  # (the phase this step began in decides what it does)
         if phase == ESTIMATE:  # the estimator's samples come through the sensor model
             if sample is None or self.nav is not None:  # [sensors]: the sensed state, not
@@ -317,7 +325,8 @@ class DrifterLogic:
                     (s.has_right * (x - xr) if s.has_right else 0.0)
                 ready = self.met_since is not None and t - self.met_since >= s.dwell_time
                 self.layers.update(t, h, x, z, v, agreement, s.A, s.M, s.keep_gain, ready)
-            self._rendezvous(t, h, n, x, xl, xr, left, right, ranges, stamps)
+            if s.surface:  # (else nothing to decide: the rendezvous goes on until stop_time)
+                self._rendezvous(t, h, n, x, xl, xr, left, right, ranges, stamps)
         if self.formation is not None and (phase == SURFACE or phase == RENDEZVOUS and s.links):
             self.formation.advance(t, z, self._keeping(t, x, z, fz, xl, xr, stamps, ranges))
         if phase == SURFACE and self._surfaced(true_z, z):
@@ -375,6 +384,7 @@ class DrifterLogic:
     def _enter(self, phase: int, t: float) -> None:
         self.phase_end[self.phase] = t
         self.phase = phase
+        self.revision += 1
 
     def _adopt(self) -> None:
         """The law on the mode of the wave it now follows (a profile only: its structure
@@ -386,6 +396,7 @@ class DrifterLogic:
         b = self.broadcast
         b.alpha_hat, b.k_hat, b.omega_hat, b.phi_hat = self.params
         b.has_estimate = 1.0
+        self.revision += 1
 
     def _estimate(self, t, x, z, v, a, fz) -> None:
         est = self.estimator
@@ -432,6 +443,7 @@ class DrifterLogic:
         for names, other in ((sums_l, from_left), (sums_r, from_right)):
             for name, mine, theirs in zip(names, own, other):
                 setattr(b, name, mine + theirs)
+        self.revision += 1  # (the estimates' counts among the sums)
         if b.estimated_L and b.estimated_R:
             total = [o + l + r for o, l, r in zip(own, from_left, from_right)]
             if s.law == relative.LAYERED:
@@ -476,8 +488,6 @@ class DrifterLogic:
     def _rendezvous(self, t, h, n, x, xl, xr, left: Broadcast, right: Broadcast,
                     ranges=None, stamps=None) -> None:
         s, b = self.s, self.broadcast
-        if not s.surface:
-            return
         unheard = False
         if self.observer is not None:  # the ranges, brought to t; a neighbour not heard from yet is not met
             gaps = self.observer.gaps(t, self._sides(ranges))
@@ -500,7 +510,10 @@ class DrifterLogic:
         ready = self.met_since is not None and t - self.met_since >= s.dwell_time
         if s.links:  # latched: a flag that travels over lossy links must never be taken back
             ready = self.ready = self.ready or ready
-        b.ready_L, b.ready_R = chain(ready, left.ready_L, right.ready_R, s.has_left, s.has_right)
+        ready_L, ready_R = chain(ready, left.ready_L, right.ready_R, s.has_left, s.has_right)
+        if ready_L != b.ready_L or ready_R != b.ready_R:
+            self.revision += 1
+        b.ready_L, b.ready_R = ready_L, ready_R
         proposal = t + (n + 1) * h if (b.ready_L and b.ready_R) else NEVER
         if proposal < NEVER and s.hop_time > 0.0:  # time for it to reach the far end
             proposal += (n - 1) * s.hop_time

@@ -11,6 +11,7 @@ import numpy as np
 
 from .numerics import TINY_ROOT, sat
 from .relative import phase_rate
+from .vehicle import Lagrangian
 
 
 def depth_from_d(d, H):
@@ -32,11 +33,14 @@ class Law:
     (the FMUs' per-step path; the reference and the tests call the same code).
     """
 
-    __slots__ = ("vehicle", "A", "C", "M", "H", "_agreement")
+    __slots__ = ("vehicle", "A", "C", "M", "H", "_agreement", "_positions")
 
     def __init__(self, vehicle, A, C, M, H):
         self.vehicle = vehicle
         self._agreement = vehicle.agreement  # bound once: it runs three times per command
+        # law (9): the agreement quantity is the position itself (y = x, dy/dt = v), so
+        # ``disagreement`` reads the positions and velocities without calling it
+        self._positions = type(vehicle).agreement is Lagrangian.agreement
         self.A, self.C, self.M, self.H = float(A), float(C), float(M), float(H)
 
     def track(self, d, fz, w, w_dot, _sqrt=math.sqrt, _pi=math.pi):
@@ -50,7 +54,7 @@ class Law:
         if root < TINY_ROOT:
             root = TINY_ROOT
         e = d - w
-        sign = (e > 0) * 1.0 - (e < 0) * 1.0  # sgn(e)
+        sign = 1.0 if e > 0.0 else -1.0 if e < 0.0 else 0.0  # sgn(e) (numerics.sgn)
         H, M = self.H, self.M
         raw = H / (_pi * root) * (w_dot - self.C * sign)
         raw = -M if raw < -M else M if raw > M else raw  # sat(raw, M)
@@ -82,6 +86,9 @@ class Law:
     def disagreement(self, x, v, a, xl, vl, al, xr, vr, ar, has_left, has_right):
         """(s, ds/dt): s = (L y)_i = sum over the existing neighbours j of (y_i - y_j), y the
         agreement quantity of (x, v, a); has_left/has_right as 0.0 / 1.0."""
+        if self._positions:  # y = x (law (9)): the same numbers, three calls fewer
+            return (has_left * (x - xl) + has_right * (x - xr),
+                    has_left * (v - vl) + has_right * (v - vr))
         agreement = self._agreement
         y, y_dot = agreement(x, v, a)
         yl, yl_dot = agreement(xl, vl, al)
@@ -90,15 +97,21 @@ class Law:
                 has_left * (y_dot - yl_dot) + has_right * (y_dot - yr_dot))
 
     def paper(self, t, wave, x, z, v, a, fz, xl, vl, al, xr, vr, ar, has_left, has_right,
-              _sin=math.sin, _cos=math.cos):
+              _sin=math.sin, _cos=math.cos, _tanh=math.tanh):
         """Laws (9)/(14): s = (L y)_i = sum over the existing neighbours j of (y_i - y_j), its
         rate from dy/dt; theta = k x - omega t + phi, dtheta/dt = k v - omega.
-        ``wave`` = (alpha, k, omega, phi); has_left/has_right as 0.0 / 1.0."""
+        ``wave`` = (alpha, k, omega, phi); has_left/has_right as 0.0 / 1.0.
+
+        That is ``track(depth(z), fz, *virtual(s, ds/dt, sin(theta), cos(theta), dtheta/dt))``
+        with ``virtual`` written out (the FMU's per-step path: a call fewer), the same operations
+        in the same order (tests/test_vehicle_law.py, bit for bit); ``depth`` and ``track`` are
+        called (a law on a mode, mode_law.ModeLaw, has its own)."""
         s, s_dot = self.disagreement(x, v, a, xl, vl, al, xr, vr, ar, has_left, has_right)
         _, k, omega, phi = wave
         theta = k * x - omega * t + phi  # ocean.wave_phase
-        w, w_dot = self.virtual(s, s_dot, _sin(theta), _cos(theta), k * v - omega)
-        return self.track(self.depth(z), fz, w, w_dot)
+        A, sin_t, ts = self.A, _sin(theta), _tanh(s)
+        w_dot = -A * ((1.0 - ts * ts) * s_dot * sin_t + ts * _cos(theta) * (k * v - omega))
+        return self.track(self.depth(z), fz, -A * ts * sin_t, w_dot)
 
     def superposed(self, t, nw, x, z, v, a, fz, xl, vl, al, xr, vr, ar, has_left, has_right):
         """The law on K superposed waves (docs/multiwave.md): track ``superposed_virtual``.
