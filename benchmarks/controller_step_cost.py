@@ -7,10 +7,12 @@ For each MISSION (default examples/fig2_rendezvous.toml) one co-simulation with 
 FMUs records, at every call the export library makes into a controller slave (``advance(t, h)``
 and ``refresh()``), the slave's inputs and its time.  Each checkout (this one and every
 ``--code-dir``, each holding ``fmus/``) then replays the trace in a fresh process pinned to one
-CPU: a fresh source ``Controller`` per drifter with the recorded parameters, the inputs written
-into it as the export library writes them (and the time they were set), the same calls in the same order.  Reported: process
-CPU time of the replay (best of N), and whether each checkout's outputs (u, w, e, every broadcast,
-recover, failure, discrete_revision, at every call) are those of the first, bit for bit (same machine, same numpy).
+CPU: a fresh source ``Controller`` per drifter with the recorded parameters, the inputs that
+changed written into it as the export library writes them (and the time they were set), the same
+calls in the same order.  Reported: process CPU time of the replay (best of N), of the harness
+alone (the calls doing nothing) and their difference, the controller's own; and whether each
+checkout's outputs (u, w, e, every broadcast, recover, failure, discrete_revision, at every call)
+are those of the first, bit for bit (same machine, same numpy).
 
 Only the controllers' own Python is timed: no master, no export library, no other slave.
 """
@@ -139,7 +141,16 @@ for _ in range(repeat):
     run(calls)
     c = time.process_time() - c
     best = c if best is None else min(best, c)
-print(best, digest, len(trace))
+# the harness alone: the same writes and loop, the calls doing nothing
+Controller.advance, Controller.refresh = (lambda self, t, dt: None), (lambda self: None)
+harness = None
+for _ in range(repeat):
+    calls = changes(fresh())
+    c = time.process_time()
+    run(calls)
+    c = time.process_time() - c
+    harness = c if harness is None else min(harness, c)
+print(best, harness, digest, len(trace))
 '''
 
 
@@ -157,19 +168,21 @@ def main(argv=None) -> int:
             trace = pathlib.Path(tmp) / "trace.pkl"
             subprocess.run([sys.executable, "-c", RECORD, str(ROOT), m, str(trace)], check=True,
                            cwd=ROOT)
-            best, digests, calls = {}, {}, 0
+            best, bare, digests, calls = {}, {}, {}, 0
             for _ in range(args.rounds):
                 for d in dirs:
                     out = subprocess.run([*pin, sys.executable, "-c", REPLAY, str(d), str(trace),
                                           str(args.repeat)], check=True, capture_output=True,
                                          text=True, cwd=d).stdout.split()
-                    c, digests[d], calls = float(out[0]), out[1], int(out[2])
-                    best[d] = min(best.get(d, c), c)
+                    c, h, digests[d], calls = float(out[0]), float(out[1]), out[2], int(out[3])
+                    best[d], bare[d] = min(best.get(d, c), c), min(bare.get(d, h), h)
             print(f"{m}: {calls} controller calls (advance + refresh)")
+            own = {d: best[d] - bare[d] for d in dirs}  # the controller's own, without the harness
             for d in dirs:
                 same = "same outputs" if digests[d] == digests[ROOT] else "OUTPUTS DIFFER"
-                print(f"  {str(d):40s} {1e3 * best[d]:8.1f} ms CPU  "
-                      f"{best[d] / best[ROOT]:5.2f} x this  {same}")
+                print(f"  {str(d):40s} {1e3 * best[d]:7.1f} ms CPU, harness "
+                      f"{1e3 * bare[d]:5.1f}, controller {1e3 * own[d]:6.1f} "
+                      f"({own[d] / own[ROOT]:4.2f} x this)  {same}")
     return 0
 
 

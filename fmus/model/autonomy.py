@@ -296,7 +296,6 @@ class DrifterLogic:
             self._observe(t, z, fz, ranges)
         count_L = left.count_L + 1.0 if s.has_left else 0.0
         count_R = right.count_R + 1.0 if s.has_right else 0.0
-        n = int(round(count_L + count_R)) + 1
         estimated_L, estimated_R = chain(self.phase >= CONSENSUS, left.estimated_L,
                                          right.estimated_R, s.has_left, s.has_right)
         if (count_L != b.count_L or count_R != b.count_R or estimated_L != b.estimated_L
@@ -326,6 +325,7 @@ class DrifterLogic:
                 ready = self.met_since is not None and t - self.met_since >= s.dwell_time
                 self.layers.update(t, h, x, z, v, agreement, s.A, s.M, s.keep_gain, ready)
             if s.surface:  # (else nothing to decide: the rendezvous goes on until stop_time)
+                n = int(round(count_L + count_R)) + 1  # the fleet's size
                 self._rendezvous(t, h, n, x, xl, xr, left, right, ranges, stamps)
         if self.formation is not None and (phase == SURFACE or phase == RENDEZVOUS and s.links):
             self.formation.advance(t, z, self._keeping(t, x, z, fz, xl, xr, stamps, ranges))

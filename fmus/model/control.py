@@ -102,11 +102,16 @@ class Law:
         rate from dy/dt; theta = k x - omega t + phi, dtheta/dt = k v - omega.
         ``wave`` = (alpha, k, omega, phi); has_left/has_right as 0.0 / 1.0.
 
-        That is ``track(depth(z), fz, *virtual(s, ds/dt, sin(theta), cos(theta), dtheta/dt))``
-        with ``virtual`` written out (the FMU's per-step path: a call fewer), the same operations
-        in the same order (tests/test_vehicle_law.py, bit for bit); ``depth`` and ``track`` are
-        called (a law on a mode, mode_law.ModeLaw, has its own)."""
-        s, s_dot = self.disagreement(x, v, a, xl, vl, al, xr, vr, ar, has_left, has_right)
+        That is ``track(depth(z), fz, *virtual(*disagreement(...), sin(theta), cos(theta),
+        dtheta/dt))`` with ``virtual`` (and law (9)'s ``disagreement``) written out: the FMU's
+        per-step path, two calls fewer, the same operations in the same order
+        (tests/test_vehicle_law.py, bit for bit); ``depth`` and ``track`` are called (a law on
+        a mode, mode_law.ModeLaw, has its own)."""
+        if self._positions:  # law (9): y = x
+            s = has_left * (x - xl) + has_right * (x - xr)
+            s_dot = has_left * (v - vl) + has_right * (v - vr)
+        else:
+            s, s_dot = self.disagreement(x, v, a, xl, vl, al, xr, vr, ar, has_left, has_right)
         _, k, omega, phi = wave
         theta = k * x - omega * t + phi  # ocean.wave_phase
         A, sin_t, ts = self.A, _sin(theta), _tanh(s)
