@@ -36,9 +36,8 @@ else, the broadcasts being wired directly.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
-
-
 from pathlib import Path
 
 from fmus.model import ascent, autonomy, currents, link, modes, relative, sensors, signals, superposed, \
@@ -152,12 +151,32 @@ def owned(i: int) -> tuple[str, ...]:
     return (*names(i), *(link_name(i, side) for side in signals.SIDES))
 
 
+def flow_scales(mission: Mission) -> dict:
+    """The scale of each sensed signal in the mission's true water (``sensors.signal_scales``):
+    the unit of ``[mission] noise``, the navigation filter's velocity prior and its process noise.
+    A stratified column's are its mode 1's at [wave]'s k (whose omega is the mode's); any other
+    mission's are [wave]'s uniform wave (1)."""
+    w = mission.wave
+    st = mission.stratification
+    if st is None:
+        return sensors.signal_scales(w.H, w.alpha, w.k, w.omega)
+    return sensors.signal_scales(w.H, w.alpha, w.k, w.omega,
+                                 column_peaks(st, w.H, w.k, mission.coriolis_f))
+
+
+@functools.lru_cache(maxsize=16)
+def column_peaks(stratification, H: float, k: float, f: float) -> tuple[float, float]:
+    """(max |W|, max |W'|) of the column's mode 1 at k and f (``modes.Mode.peaks``), solved once
+    per column: the Settings of every drifter of a fleet read it."""
+    return modes.Mode(stratification.profile(H), k, f).peaks()
+
+
 def controller_settings(mission: Mission, position: int, index: int) -> Settings:
     """The Settings of drifter ``index``, at ``position`` along the line (0 = smallest initial x):
     the one mapping from a mission to a controller, for the FMU and the reference alike."""
     w, c, d, plan = mission.wave, mission.controller, mission.drifter, mission.plan
     # the truth sizes the simulated sensor noise only (docs/estimation.md)
-    scales = sensors.signal_scales(w.H, w.alpha, w.k, w.omega)
+    scales = flow_scales(mission)
     # the depth law's bound cannot exceed what the vehicle can do (docs/sea.md)
     M = c.M if d.u_max is None else min(c.M, d.u_max)
     lk = mission.link
@@ -262,13 +281,8 @@ def sensing_settings(mission: Mission, index: int) -> dict:
     sn = mission.sensors
     if not sn.active:
         return {}
-    w = mission.wave
-    scales = sensors.signal_scales(w.H, w.alpha, w.k, w.omega)
+    scales = flow_scales(mission)
     q_free = scales["v"] * scales["a"]
-    if mission.stratification is not None:  # the flow's scale U is the mode's largest |fx|
-        mode = modes.Mode(mission.stratification.profile(w.H), w.k, mission.coriolis_f)
-        u = w.alpha * float(max(abs(mode.dW)))
-        q_free = w.omega * u * u
     out = dict(position_sigma=sn.position_sigma, position_period=sn.position_period or 0.0,
                depth_sigma=sn.depth_sigma,
                sensors_seed=(sn.seed * 100003 + index) % (SEED_MAX + 1),

@@ -70,6 +70,27 @@ def _nodal_derivative(W, h):
     return d
 
 
+def _largest_inner(p0, p1, p2, p3) -> float:
+    """The largest |p0 + p1 t + p2 t^2 + p3 t^3| at the critical points inside 0 < t < 1 of each
+    cubic (arrays: one cubic per interval), 0.0 if none has one there."""
+    A, B, C = 3.0 * p3, 2.0 * p2, p1  # the derivative A t^2 + B t + C
+    quadratic = A != 0.0
+    disc = B * B - 4.0 * A * C
+    real = quadratic & (disc >= 0.0)
+    root = np.sqrt(np.where(real, disc, 0.0))
+    A2 = 2.0 * np.where(quadratic, A, 1.0)
+    linear = ~quadratic & (B != 0.0)
+    best = 0.0
+    for t, valid in (((-B + root) / A2, real), ((-B - root) / A2, real),
+                     (-C / np.where(linear, B, 1.0), linear)):
+        inside = valid & (t > 0.0) & (t < 1.0)
+        if np.any(inside):
+            ti = t[inside]
+            v = p0[inside] + ti * (p1[inside] + ti * (p2[inside] + ti * p3[inside]))
+            best = max(best, float(np.max(np.abs(v))))
+    return best
+
+
 class Mode:
     """Mode 1 of ``profile`` at wavenumber k [rad/m] and Coriolis f [rad/s]: ``omega`` [rad/s],
     the phase speed ``c`` = omega / k [m/s] (k = 0: the long-wave speed), the nodes ``z``, the
@@ -114,6 +135,18 @@ class Mode:
     def __repr__(self):
         return (f"Mode(k={self.k!r}, f={self.f!r}, omega={self.omega!r}, c={self.c!r}, "
                 f"n={self.n})")
+
+    def peaks(self) -> tuple[float, float]:
+        """(max |W|, max |W'|) over the column, of the piecewise cubic the flow is built on (its
+        nodes and each interval's interior extrema), so that alpha |k| and alpha times them are
+        the largest |fz| and |fx| a StratifiedWave makes.  max |W| is the nodal 1 plus the
+        interpolant's overshoot between the nodes (of order 1e-4 at the default grid).  Uniform N:
+        (1, pi / H) to the solver's accuracy."""
+        a, b, c, e = self._a, self._b, self._c, self._e
+        W = max(float(np.max(np.abs(self.W))), _largest_inner(a, b, c, e))
+        dW = max(float(np.max(np.abs(self.dW))),
+                 _largest_inner(b, 2.0 * c, 3.0 * e, np.zeros_like(e)) / self.h)
+        return W, dW
 
     def structure(self, z):
         """(W, W', W'') at height z [m] (float or array; clamped to the column)."""

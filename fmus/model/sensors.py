@@ -10,20 +10,36 @@ import numpy as np
 SIGNALS = ("x", "z", "v", "a", "fz")  #: what a drifter senses of itself, in the order noise is drawn
 
 
-def signal_scales(H, alpha, k, omega):
+def signal_scales(H, alpha, k, omega, peaks=None):
     """Scale of each measured signal for the true wave, the unit of the noise model [SI units].
 
-    v: alpha pi / H, the largest |fx| (surface and bottom);  fz: alpha |k|, the largest |fz|
-    (mid-depth);  a: omega alpha pi / H, the largest |dfx/dt| at a fixed point (the size of a
-    drifter's acceleration);  x: 1 / |k|, the distance over which the wave phase changes by 1 rad;
-    z: H / pi, the height over which pi z / H changes by 1 rad.  The flow depends on x and z only
-    through k x and pi z / H, so "noise of 1 % of the scale" means, for every signal alike, an error
-    of 1 % of the wave's amplitude (v, fz, a) or of 0.01 rad in its argument (x, z).  One scale per
-    signal for the whole water column (not the local amplitude at the drifter's depth), so the
-    noise is a property of the sensor, not of where the drifter is.
+    v: the largest |fx| (alpha pi / H: surface and bottom);  fz: alpha |k|, the largest |fz|
+    (where |W| = 1: mid-depth);  a: omega times v's scale, the largest |dfx/dt| at a fixed point
+    (the size of a drifter's acceleration);  x: 1 / |k|, the distance over which the wave phase
+    changes by 1 rad;  z: H / pi, the height over which pi z / H changes by 1 rad.  The flow
+    depends on x and z only through k x and pi z / H, so "noise of 1 % of the scale" means, for
+    every signal alike, an error of 1 % of the wave's amplitude (v, fz, a) or of 0.01 rad in its
+    argument (x, z).  One scale per signal for the whole water column (not the local amplitude at
+    the drifter's depth), so the noise is a property of the sensor, not of where the drifter is.
+
+    ``peaks``: in a stratified column, (max |W|, max |W'|) of its mode 1 (``modes.Mode.peaks``;
+    W normalised to a nodal max |W| of 1), which take the places of 1 and pi / H: v = alpha
+    max |W'|, a = omega alpha max |W'|, fz = alpha |k| max |W|, z = max |W| / max |W'| (the
+    height over which W changes by its whole amplitude where it is steepest), x as above (omega
+    the mode's).  None: the uniform column's formulas.
+
+    Water that is not one wave of one mode (a two-layer or several-wave ``[blocks.ocean]``) gets
+    no peaks: its noise is sized by the mission's [wave] as a uniform wave (1), i.e. by the first
+    wave of a superposition, and in a two-layer block by the mode-1 wave that [wave] states (the
+    examples set it so that alpha pi / H is the upper layer's speed; fz and z then are that
+    wave's, not the layers' a omega and interface).
     """
-    return {"x": 1.0 / abs(k), "z": H / math.pi, "v": alpha * math.pi / H,
-            "fz": alpha * abs(k), "a": omega * alpha * math.pi / H}
+    if peaks is None:
+        return {"x": 1.0 / abs(k), "z": H / math.pi, "v": alpha * math.pi / H,
+                "fz": alpha * abs(k), "a": omega * alpha * math.pi / H}
+    W, dW = peaks
+    return {"x": 1.0 / abs(k), "z": W / dW, "v": alpha * dW, "fz": alpha * abs(k) * W,
+            "a": omega * alpha * dW}
 
 
 def add_noise(rng, signals, level, scales):
