@@ -112,8 +112,8 @@ def test_a_stratified_mission_with_sensors_meets_and_surfaces_in_both_runs(fmus)
     (COUPLING_BOUND, test_reference_oceans) through the estimation and the start of the
     rendezvous (3000 s); after that the sliding-mode relay's switches fall a step apart and the
     fleets part by the law's drift over the difference of their meeting times.  Measured: x
-    within 0.057 m to 3000 s (0.36 m to 6000 s), surfaced at 4380 s in both, spreads 0.73 m
-    (co-simulation) and 0.70 m (reference)."""
+    within 0.0093 m to 3000 s (0.18 m to the end), surfaced at 4380 s in both, spreads 0.73 m
+    (co-simulation) and 0.75 m (reference)."""
     m = mission.load(PYCNOCLINE, [*AT_SEA, "simulation.stop_time=6000"])
     run, ref = cosim.simulate(m, fmus), monolithic.simulate(m)
     assert run.error is None and ref.error is None
@@ -130,7 +130,7 @@ def test_a_stratified_mission_with_sensors_meets_and_surfaces_in_both_runs(fmus)
     slack = m.plan.dwell_time + (n + 1) * m.simulation.step + 60.0
     assert abs(run.track.surfaced["t"] - ref.track.surfaced["t"]) <= slack
     # another seed's noise moves the estimate by far more than the coupling does: the two runs
-    # drew the same errors (measured: k differs by 2.6e-4 relative between the runs, by 2 % with
+    # drew the same errors (measured: k differs by 4.5e-5 relative between the runs, by 2 % with
     # seed 4)
     other = monolithic.simulate(mission.load(PYCNOCLINE, [*AT_SEA, "sensors.seed=4",
                                                           "simulation.stop_time=3000"]))
