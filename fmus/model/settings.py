@@ -53,7 +53,8 @@ class Settings:
     z_start: float | None = None
     noise: float = 0.0  #: sensor noise on the estimator's samples, a fraction of each scale
     seed: int = 0  #: seed of the sensor noise
-    #: scale of each sensed signal (x, z, v, fz, a) for the noise model, sensors.signal_scales
+    #: scale of each sensed signal (sensors.SIGNALS: x, z, v, a, fz) for the noise model,
+    #: sensors.signal_scales
     scales: tuple = (1.0,) * len(SENSED)
     #: the vehicle's largest vertical speed through the water [m/s]; every command is clipped to
     #: it (None: no limit; FMU encoding vehicle.NO_LIMIT = 0)
