@@ -12,7 +12,9 @@ values, compiling the schedule, stepping, closing (removing the extracted folder
 interpreter's exit; then a second set-up in the same process (what every mission after the first
 costs in a sweep worker; left out of the whole process's figure).  ``--code-dir`` runs ours from other checkouts as well (each holding
 ``orchestrator/``, ``fmus/`` and a ``build/`` of its FMUs), interleaved with this one: a before
-and after in one run.  Prints a table; docs/performance.md records it.
+and after in one run.  Prints a table, and the CPU time (user + system, from ``wait4``; ours
+without the second mission) of the best process of each: on a loaded machine the wall ratio
+wanders, the CPU-time ratio holds.  docs/performance.md records it.
 
 Each checkout's bytecode is compiled first (as ``benchmarks/run.py`` does): an installed package
 has it and a first run writes it, but a shell with PYTHONDONTWRITEBYTECODE set (this machine's)
@@ -71,12 +73,14 @@ T["loaded"] = time.time()
 r = cosim.simulate(m, None)
 assert r.error is None, r.error
 T["simulated"] = time.time()
+P = {"simulated": time.process_time()}
 first = dict(spent)
 spent.clear()
 one = mission.load(__MISSION__, ["simulation.stop_time=%r" % m.simulation.step])
 cosim.simulate(one, None)  # a second mission in the same process: its set-up
 T["done"] = time.time()
-print(json.dumps({"T": T, "first": first, "again": spent,
+P["done"] = time.process_time()
+print(json.dumps({"T": T, "P": P, "first": first, "again": spent,
                   "instances": 3 * len(m.drifters)}))
 '''
 ECOS = ("from orchestrator import ssp_tools; "
@@ -86,25 +90,32 @@ ORDER = ("interpreter start", "imports", "ensure_built", "contract check", "extr
          "set-up", "stepping", "close", "exit", "whole")
 
 
-def _pinned(code: str, cwd) -> tuple[float, float, str]:
-    t0 = time.time()
-    res = subprocess.run(["taskset", "-c", "0", sys.executable, "-c", code], cwd=cwd,
-                         capture_output=True, text=True, timeout=3600)
-    t1 = time.time()
-    if res.returncode != 0:
-        raise SystemExit(f"{code[:60]}...: exit {res.returncode}: {res.stderr[-600:]}")
-    return t0, t1, (res.stdout.strip().splitlines() or [""])[-1]
+def _pinned(code: str, cwd) -> tuple[float, float, str, float]:
+    """(start, end, last stdout line, CPU time: the process's user + system)."""
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        t0 = time.time()
+        proc = subprocess.Popen(["taskset", "-c", "0", sys.executable, "-c", code], cwd=cwd,
+                                stdout=out, stderr=err, text=True)
+        _, status, usage = os.wait4(proc.pid, 0)
+        t1 = time.time()
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0), err.seek(0)
+        if proc.returncode != 0:
+            raise SystemExit(f"{code[:60]}...: exit {proc.returncode}: {err.read()[-600:]}")
+        lines = out.read().strip().splitlines() or [""]
+    return t0, t1, lines[-1], usage.ru_utime + usage.ru_stime
 
 
 def ours(cwd, mission_path: str, overrides) -> dict:
     code = OURS.replace("__MISSION__", repr(mission_path)).replace("__OVERRIDES__",
                                                                      repr(list(overrides)))
-    t0, t1, line = _pinned(code, cwd)
+    t0, t1, line, cpu = _pinned(code, cwd)
     out = json.loads(line)
-    T, first = out["T"], out["first"]
+    T, first, P = out["T"], out["first"], out["P"]
     row = {"interpreter start": T["start"] - t0, "imports": T["imported"] - T["start"],
            **first, "exit": t1 - T["done"],
-           "whole": (t1 - t0) - (T["done"] - T["simulated"])}  # without the second mission
+           "whole": (t1 - t0) - (T["done"] - T["simulated"]),  # without the second mission
+           "cpu": cpu - (P["done"] - P["simulated"])}
     row["setup_ms_per_instance"] = 1e3 * first["set-up"] / out["instances"]
     row["again_setup_ms_per_instance"] = 1e3 * out["again"]["set-up"] / out["instances"]
     row["instantiation_ms_per_instance"] = 1e3 * first["instantiation"] / out["instances"]
@@ -133,6 +144,7 @@ def main(argv=None) -> int:
         ours(d, args.mission, [f"simulation.stop_time={h!r}"])
     rows = {d: {"full": [], "one step": []} for d in dirs}
     ecos = {"full": [], "one step": []}
+    ecos_cpu = {"full": [], "one step": []}
     with tempfile.TemporaryDirectory(prefix="startup_cost_") as tmp:
         archive = str(ssp.export(m, tmp))
         for _ in range(args.repeat):  # interleaved: the machine's load hits every case alike
@@ -140,8 +152,9 @@ def main(argv=None) -> int:
                 rows[d]["full"].append(ours(d, args.mission, ()))
                 rows[d]["one step"].append(ours(d, args.mission, [f"simulation.stop_time={h!r}"]))
             for case, stop in (("full", T), ("one step", h)):
-                t0, t1, _ = _pinned(ECOS.format(ssp=archive, h=h, T=stop), ROOT)
+                t0, t1, _, cpu = _pinned(ECOS.format(ssp=archive, h=h, T=stop), ROOT)
                 ecos[case].append(t1 - t0)
+                ecos_cpu[case].append(cpu)
     load = os.getloadavg()
     med = statistics.median
     print(f"{pathlib.Path(args.mission).name}: {m.simulation.n_steps} steps, "
@@ -162,6 +175,11 @@ def main(argv=None) -> int:
         print(f"  ecos whole                {1e3 * e:9.1f}")
         print("  ours / ecos              " + "".join(
             f"{med([r['whole'] for r in rows[d][case]]) / e:9.3f}" for d in dirs))
+        c = min(ecos_cpu[case])  # under load only the CPU time holds the ratio
+        print(f"  CPU time, best of {args.repeat}: ecos {1e3 * c:.1f} ms, ours " + ", ".join(
+            f"{1e3 * min(r['cpu'] for r in rows[d][case]):.1f}" for d in dirs))
+        print("  ours / ecos, CPU time     " + "".join(
+            f"{min(r['cpu'] for r in rows[d][case]) / c:9.3f}" for d in dirs))
     return 0
 
 
