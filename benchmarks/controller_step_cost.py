@@ -134,22 +134,18 @@ def run(slaves, out=None):
 check = []
 run(fresh(), check)
 digest = hashlib.sha256(pickle.dumps(check)).hexdigest()
-best = None
-for _ in range(repeat):
-    calls = changes(fresh())
-    c = time.process_time()
-    run(calls)
-    c = time.process_time() - c
-    best = c if best is None else min(best, c)
+def best_of():
+    spent = []
+    for _ in range(repeat):
+        calls = changes(fresh())
+        c = time.process_time()
+        run(calls)
+        spent.append(time.process_time() - c)
+    return min(spent)
+best = best_of()
 # the harness alone: the same writes and loop, the calls doing nothing
 Controller.advance, Controller.refresh = (lambda self, t, dt: None), (lambda self: None)
-harness = None
-for _ in range(repeat):
-    calls = changes(fresh())
-    c = time.process_time()
-    run(calls)
-    c = time.process_time() - c
-    harness = c if harness is None else min(harness, c)
+harness = best_of()
 print(best, harness, digest, len(trace))
 '''
 
