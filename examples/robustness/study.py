@@ -781,12 +781,10 @@ SEA_FACTORS = {
         ("TDMA, bursty 20 % loss", {"link": {**TDMA, **BURSTY}}),
         ("TDMA, bursty 40 % loss", {"link": {**TDMA, **BURSTY_40}})]),
 }
-#: missions validated, never run: which sea missions refuse the disturbances, and why
+#: missions validated, never run: which sea missions refuse the disturbances, and why (the
+#: stratified missions with [sensors] run: examples/sea/*_sensing.toml, docs/sea.md)
 SEA_REFUSED = {
-    "shelf_thermocline.toml with [sensors]": ("shelf_thermocline", {"sensors.position_sigma": 1.0,
-                                                                    "sensors.position_period": 10.0}),
     "nwshelf.toml, relative law": ("nwshelf", {"controller.law": "relative"}),
-    "deep_rotation.toml with measured fz": ("deep_rotation", {"sensors.fz_sigma": 0.005}),
 }
 
 
@@ -1105,7 +1103,10 @@ def sea_refusals() -> dict:
         table = tomllib.loads((ROOT / "examples" / "sea" / f"{stem}.toml").read_text())
         law = over.get("controller.law", table.get("controller", {}).get("law", "paper"))
         msg = refusal(apply(table, {k: v for k, v in over.items() if k != "controller.law"}), law)
-        out[label] = msg or "accepted"
+        if msg is None:  # a refusal table lists refusals only
+            raise SystemExit(f"study.py: SEA_REFUSED's {label!r} is accepted now: run it or "
+                             f"drop it")
+        out[label] = msg
     for (name, level), (label, table) in sea_cells().items():
         for law in LAWS:
             msg = refusal(table, law)
