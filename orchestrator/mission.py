@@ -203,6 +203,9 @@ class Sensing:
     #: the surfacing test reads the pressure sensor: surfaced once the measured depth is within
     #: this of the surface [m] (None: the antenna's GPS fix, i.e. the true z >= 0)
     surface_depth: float | None = None
+    #: where a controller's neighbours' positions come from: "exact" (their true x, as the
+    #: paper's communication gives it) or "navigated" (what each sends: its filter's x)
+    neighbours: str = "exact"
 
     @property
     def active(self) -> bool:
@@ -584,6 +587,7 @@ RANGES: dict[str, Range] = {
                                          "mission, above 1e4 no vehicle is that light for its size"),
 }
 MAX_FLOW_SPEED = 10.0  #: [m/s] the fastest flow a wave may have (alpha * max(pi/H, k))
+NEIGHBOUR_POSITIONS = ("exact", "navigated")  #: sensors.neighbours: whose x a controller hears
 #: The keys that take one of a few names, checked before anything starts like RANGES (and listed
 #: with them in docs/mission_ranges.md): key -> (choices, what they mean)
 CHOICES: dict[str, tuple[tuple[str, ...], str]] = {
@@ -598,6 +602,8 @@ CHOICES: dict[str, tuple[tuple[str, ...], str]] = {
     "simulation.reference_control": (REFERENCE_CONTROL, "the reference's commands held over "
                                      "the step or re-evaluated at every RK4 stage"),
     "simulation.coupling": (COUPLING, "the flow extrapolated along the path over a step, or held"),
+    "sensors.neighbours": (NEIGHBOUR_POSITIONS, "the neighbours' true positions, or what each "
+                           "sends: its navigated x (docs/sensing.md, Neighbours)"),
     "link.channel": (CHANNELS, "every link on its own with a given delay and period, or one "
                      "shared half-duplex channel in slots (docs/links.md)"),
 }
@@ -843,6 +849,7 @@ def _validate(m: Mission) -> None:
         raise MissionError(f"sensors.position_period: {sn.position_period!r} s is shorter than "
                            f"the communication step simulation.step = {s.step!r} s (at most one "
                            f"fix per step)")
+    _validate_neighbours(m)
     _validate_engine(m)
     if sn.surface_depth is not None and not sn.surface_depth > -sn.depth_bias:
         raise MissionError(f"sensors.surface_depth: {sn.surface_depth!r} m must exceed "
@@ -859,6 +866,23 @@ def _validate(m: Mission) -> None:
         _check_in_column(f"drifters[{i}].z", d.z, w.H)
     if m.grid is not None:
         _validate_grid(m)
+
+
+def _validate_neighbours(m: Mission) -> None:
+    """sensors.neighbours: one of its names; "navigated" needs a navigation filter and a law that
+    reads positions."""
+    sn = m.sensors
+    if sn.neighbours not in NEIGHBOUR_POSITIONS:
+        raise MissionError(f"sensors.neighbours: expected one of {list(NEIGHBOUR_POSITIONS)}, "
+                           f"got {_show(sn.neighbours)}")
+    if sn.neighbours != "navigated":
+        return
+    if sn.position_period is None:
+        raise MissionError('sensors.neighbours: "navigated" needs the navigation filter '
+                           '(sensors.position_period, s: the own position from fixes)')
+    if m.controller.law in relative.RANGE_LAWS:
+        raise MissionError(f'sensors.neighbours: "navigated" gives positions; controller.law '
+                           f'{_show(m.controller.law)} reads ranges, no position')
 
 
 def _validate_engine(m: Mission) -> None:

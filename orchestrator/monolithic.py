@@ -127,6 +127,9 @@ class ReferenceStepper:
              for side, npos in (("left", pos - 1), ("right", pos + 1))]
             for pos, i in enumerate(mission.order)]
         self.held = self.sent = None  # per position and side: the held message, what was sent
+        #: sensors.neighbours = "navigated": a neighbour's x is what its logic last said (its
+        #: filter's x for now, published at the step before, as the controller FMU's x_nav)
+        self.navigated = mission.sensors.neighbours == "navigated"
         self._heard_cache = {}  # held message -> the Broadcast it carries
 
     # -- the run driver's stepper interface --------------------------------------------------
@@ -242,20 +245,28 @@ class ReferenceStepper:
         v = self.vehicle.velocity(vs, fx)
         return v, self.vehicle.acceleration(vs, fx), fx, fz
 
+    def said(self, x):
+        """The neighbours' positions as the controllers hear them: the true x (a list), or
+        with sensors.neighbours = "navigated" each logic's navigated x."""
+        if self.navigated:
+            return [lg.navigated_x for lg in self.logic]
+        return x
+
     def listen(self, t) -> None:
-        """What every link holds at t: the senders' x, v, a at t and their broadcasts (as the
-        links see them in the co-simulation: decided one step before)."""
+        """What every link holds at t: the senders' x (or what they say of it), v, a at t and
+        their broadcasts (as the links see them in the co-simulation: decided one step before)."""
         v, a = self.sensed[0].tolist(), self.sensed[1].tolist()
         x = self.x.tolist()
-        said = [_BROADCAST_VALUES(lg.broadcast) for lg in self.logic]
+        said = self.said(x)
+        told = [_BROADCAST_VALUES(lg.broadcast) for lg in self.logic]
         self.sent = [[None, None] for _ in range(self.n)]
         self.held = [[None, None] for _ in range(self.n)]
         for pos, pair in enumerate(self.links):
             for k, (lk, j) in enumerate(zip(pair, (pos - 1, pos + 1))):
                 if lk is not None:
-                    values = (x[j], v[j], a[j], *said[j])
+                    values = (said[j], v[j], a[j], *told[j])
                     self.sent[pos][k] = values
-                    self.held[pos][k] = lk.outputs(t, values, x[j], x[pos])
+                    self.held[pos][k] = lk.outputs(t, values, said[j], x[pos])
 
     def _broadcast(self, msg):
         """The broadcast a held message carries (one object per message, made once)."""
@@ -280,11 +291,12 @@ class ReferenceStepper:
         if self.links is not None:
             return self._linked_commands(t, x, z, v, a, fz)
         x, z, v, a, fz = (q.tolist() for q in (x, z, v, a, fz))
+        xn = self.said(x)
         out = np.empty((3, self.n))
         for i, (logic, l, r) in enumerate(zip(self.logic, self.left.tolist(), self.right.tolist())):
             if logic.observer is None:
-                out[:, i] = logic.command(t, x[i], z[i], v[i], a[i], fz[i], x[l], v[l], a[l],
-                                          x[r], v[r], a[r])
+                out[:, i] = logic.command(t, x[i], z[i], v[i], a[i], fz[i], xn[l], v[l], a[l],
+                                          xn[r], v[r], a[r])
             else:
                 out[:, i] = logic.command(t, *self.relative_view(logic, i, t, x, z, v, a, fz),
                                           ranges=self.ranges(t, x, i))
@@ -377,10 +389,11 @@ class ReferenceStepper:
         before = [autonomy.Broadcast(**vars(lg.broadcast)) for lg in self.logic]
         n = self.n
         xs = x.tolist()
+        xn = self.said(x)  # (taken before any logic says where it is after t)
         for i, logic in enumerate(self.logic):
             l, r = max(i - 1, 0), min(i + 1, n - 1)
             if logic.observer is None:
-                logic.advance(t, h, x[i], z[i], v[i], a[i], fz[i], x[l], x[r], before[l],
+                logic.advance(t, h, x[i], z[i], v[i], a[i], fz[i], xn[l], xn[r], before[l],
                               before[r])
             else:
                 xi, zi, vi, ai, fzi, xl, _, _, xr, _, _ = self.relative_view(
@@ -392,10 +405,11 @@ class ReferenceStepper:
         """decide() over links: the held messages, then each link commits t."""
         heard = [[self._broadcast(m) for m in pair] for pair in self.held]
         x_ = x.tolist()
+        said = self.said(x_)
         for pos, (pair, sent) in enumerate(zip(self.links, self.sent)):
             for k, (lk, j) in enumerate(zip(pair, (pos - 1, pos + 1))):
                 if lk is not None:
-                    lk.advance(t, sent[k], x_[j], x_[pos])
+                    lk.advance(t, sent[k], said[j], x_[pos])
         for i, logic in enumerate(self.logic):
             ml, mr = self.held[i]
             xl, vl, al, tl = self._neighbour(ml)

@@ -352,6 +352,7 @@ class _Signals:
     neighbour: tuple  # what a controller reads of a neighbour's vehicle (none: a relative law)
     paper: bool  # the paper's law (absolute positions) rather than a relative one
     linked: bool  # the mission has [link]
+    navigated: bool  # a neighbour's x is what its controller says (sensors.neighbours)
 
 
 def _signals(mission: Mission) -> _Signals:
@@ -374,7 +375,8 @@ def _signals(mission: Mission) -> _Signals:
                     sample=sample,
                     fz_gradient=tuple(sig.GRADIENT_NAMES[3:]) if extrapolated else (),
                     neighbour=sig.names(sig.NEIGHBOUR) if paper else (), paper=paper,
-                    linked=mission.link is not None)
+                    linked=mission.link is not None,
+                    navigated=mission.sensors.neighbours == "navigated")
 
 
 def _drifter_instances(mission: Mission, pos: int, i: int) -> list[Instance]:
@@ -418,9 +420,13 @@ def _wire_neighbour(mission: Mission, s: _Signals, i: int, side: str, j: int, he
     _, vehicle_, ctrl = names(i)
     _, their_vehicle, their_ctrl = names(j)
     into = lambda var: (ctrl, sig.neighbour_input(var, side))  # noqa: E731
+    # their x: from their vehicle (the truth), or what their controller navigates
+    said = sig.NAVIGATED.name
+    source = lambda var: ((their_ctrl, said) if s.navigated and var == s.position[0]  # noqa: E731
+                          else (their_vehicle, var))
     if not s.linked:
         for var in s.neighbour:
-            wire((their_vehicle, var), into(var))
+            wire(source(var), into(var))
         for var in heard:
             wire((their_ctrl, var), into(var))
         if s.paper:
@@ -434,10 +440,10 @@ def _wire_neighbour(mission: Mission, s: _Signals, i: int, side: str, j: int, he
         wire((their_vehicle, s.position[0]), (lk, s.position[0]))
     else:
         instance = Instance(lk, LINK, link_parameters(mission, i, side))
-        # the sender's x (the range's truth), v, a (the paper's law reads their held copies; a
-        # relative one does not) and broadcast
+        # the sender's x (the range's truth; navigated: what it says), v, a (the paper's law
+        # reads their held copies; a relative one does not) and broadcast
         for var in sig.names(sig.NEIGHBOUR):
-            wire((their_vehicle, var), (lk, var))
+            wire(source(var), (lk, var))
         for var in heard:
             wire((their_ctrl, var), (lk, var))
         for var in (*s.neighbour, *heard):
@@ -487,7 +493,8 @@ def _call_order(mission: Mission, s: _Signals, connections: list[Connection], li
         inputs_of.setdefault(conn.dst[0], []).append(conn.dst[1])
     u, recover = sig.COMMAND.name, sig.RECOVER.name
     commands = (*sig.names(sig.CONTROL), recover)
-    broadcast = sig.names(sig.BROADCAST)
+    # (and where each says it is, when the neighbours hear that: decided with the broadcast)
+    broadcast = (*sig.names(sig.BROADCAST), *((sig.NAVIGATED.name,) if s.navigated else ()))
     feedthrough = tuple(v for v in s.state if v not in s.position)  # v, a: the flow's images
     through_links = _link_phases(connections, links)
     # what the master reads of a vehicle after its step: its position (and the pump's budget)

@@ -66,6 +66,10 @@ class Controller(Slave):
                                       initial=Fmi2Initial.exact,
                                       description="why the estimation failed (empty if it did not)"))
         self._parameters(APPENDED_PARAMETERS)  # last: the others keep their value references
+        # after them: where this drifter says it is (its navigated x, for the neighbours that
+        # hear positions from what is sent: [sensors] neighbours = "navigated")
+        self.output(signals.NAVIGATED.name, signals.NAVIGATED.description, signals.NAVIGATED.unit,
+                    derived=False)
         self.logic = None
         self._t_in = 0.0  # this FMU's time when its inputs were last set
         self._dt = 0.0  # the last communication step
@@ -89,6 +93,7 @@ class Controller(Slave):
             self.route(name, self.logic.broadcast)
         self.failure = self.logic.failure
         self.recover = self.logic.recover
+        self.x_nav = self.logic.navigated_x
         self._last_sample = sampling.NO_STAMP
 
     def _absolute(self) -> bool:
@@ -161,6 +166,7 @@ class Controller(Slave):
                 self.discrete_revision += 1.0
             self.recover = logic.recover
         self.failure = logic.failure
+        self.x_nav = logic.navigated_x
 
     def refresh(self):
         logic = self.logic

@@ -160,6 +160,11 @@ class DrifterLogic:
                 v_sigma=s.scales[sensors.SIGNALS.index("v")], wave=self.flow_model,
                 x_start=s.x_start, fz_sigma=s.fz_sigma, fz_bias=s.fz_bias,
                 depth_bias=s.depth_bias, positioning=array, flow=flow)
+        #: where this drifter says it is (signals.NAVIGATED): its filter's x for the next
+        #: communication point; without fixes the x it read last (at deployment: x_start)
+        self.navigated_x = float(s.x_start)
+        if self.nav is not None and self.nav.position() is not None:
+            self.navigated_x = self.nav.position()
 
     # -- the vertical command at time t (pure) -------------------------------------------------
     def heard(self, t, x, v, a, t_sent, present: bool):
@@ -332,8 +337,11 @@ class DrifterLogic:
         if phase == SURFACE and self._surfaced(true_z, z):
             self._enter(DONE, t)
         b.phase = self.phase
+        navigated = None
         if self.nav is not None:  # the fix due at t, the prediction to t + h with the wave known
             self.nav.advance(t, h, true_x, true_z, self.flow_model)
+            navigated = self.nav.position()
+        self.navigated_x = true_x if navigated is None else navigated
         wp = self.wave_position
         if wp is not None:  # the fz of t read, the prediction to t + h on the waves known
             if self.waves is not None and len(self.waves) > 1 and \

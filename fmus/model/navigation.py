@@ -344,6 +344,12 @@ class Navigation:
         xe, ve, ae = self.filter.state(t, zm, s, wave)
         return xe, zm, ve, (ae if self.filter.second_order else a)
 
+    def position(self):
+        """The filter's x at the latest communication point it has predicted to (what ``sensed``
+        gives there), or None without position fixes."""
+        s = self._now[2]
+        return None if s is None else float(s[0])
+
     def depth(self, t, z):
         """The measured depth at t."""
         return z + self._at(t)[1]

@@ -113,6 +113,11 @@ BROADCAST = tuple(_broadcast(f.name) for f in fields(Broadcast))
 DISCRETE_REVISION = Signal("discrete_revision", "1", "changes whenever an Integer or Boolean "
                            "output changes (a master may skip reading those while it does not)")
 ESTIMATES = tuple(s.name for s in BROADCAST if s.name.endswith("_hat"))  #: recorded per drifter
+#: what a controller tells its neighbours of where it is ([sensors] neighbours = "navigated",
+#: docs/sensing.md): its navigation filter's x for the next communication point, which is what
+#: it reads of itself there (the x it read last without position fixes)
+NAVIGATED = Signal("x_nav", "m", "own position as navigated: the filter's x for the next "
+                   "communication point (to the neighbours)")
 
 # --- the link: one sender's signals in, the last message that arrived out (fmus/model/link.py) --
 #: what a link carries: the sender vehicle's x, v, a and every field of its controller's broadcast
