@@ -16,7 +16,9 @@ Call order per communication step t_n -> t_n + h (all values at t_n are fresh, n
                                                     extrapolated along the path with grad)
 5. ocean_i, ctrl_i doStep                          (advance their clocks / internal state: the
                                                     controllers decide at t_n)
-6. ctrl_i    get its broadcast (phase, estimates, ...: decided at t_n, heard at t_n + h)
+6. ctrl_i    get its broadcast (phase, estimates, ...: decided at t_n, heard at t_n + h) and,
+             with [sensors] neighbours = "navigated", its x_nav (its navigated x at t_n + h),
+             which the neighbours then read as its position in place of its vehicle's x
 
 In this order every stamp equals its reader's own instant, so the stamps change nothing here; a
 master with another order (Jacobi: fmpy.ssp, ecos) hands values one step old, and the stamps let

@@ -153,7 +153,7 @@ SENSING_WORDS = {"depth_sigma": "repeatability", "depth_bias": "accuracy", "fz_s
                  "fz_bias": "scale error", "surface_depth": "urfaced", "position_sigma": "fix",
                  "position_period": "every", "beacons": "transponders", "sound_speed_error": "0.3 %",
                  "timing_sigma": "0.1 ms", "max_range": "heard to", "outages": "outage",
-                 "model_error": "model_error"}
+                 "model_error": "model_error", "neighbours": "navigated"}
 
 
 def _toml(name):
@@ -241,12 +241,18 @@ def test_sensing_file_surfaces_together_on_seed_0(name):
 
 
 @pytest.mark.slow
-def test_north_west_shelf_filter_without_the_tide_in_its_model_error_never_surfaces():
-    """The reference (~20 s): the navigation filter predicts with the wave alone; with the
-    default model_error its velocity cannot follow the 0.27 m/s tide, and the fleet that the
-    file's model_error = 1 surfaces (the test above) does not surface in the 4 days."""
+def test_north_west_shelf_filter_without_the_tide_cancels_from_navigated_gaps_only():
+    """The reference (~25 s): the navigation filter predicts with the wave alone; with the
+    default model_error its velocity cannot follow the 0.27 m/s tide, alike on every drifter.
+    Hearing the neighbours' navigated x the lag cancels from the gaps and the fleet surfaces
+    together; hearing their true x each gap reads the own lag and the fleet does not surface in
+    the 4 days (docs/sea.md, "Every disturbance on")."""
     from orchestrator import monolithic
 
-    m = mission_mod.load(SEA / "nwshelf_sensing.toml", ["sensors.model_error=0.01"])
-    s = monolithic.simulate(m).summary()
-    assert s["error"] is None and not s["surfaced"]
+    for neighbours, surfaces in (("navigated", True), ("exact", False)):
+        m = mission_mod.load(SEA / "nwshelf_sensing.toml",
+                             ["sensors.model_error=0.01", f'sensors.neighbours="{neighbours}"'])
+        s = monolithic.simulate(m).summary()
+        assert s["error"] is None and s["surfaced"] == surfaces, neighbours
+        if surfaces:
+            assert s["surface_spread_m"] < m.simulation.tolerance
