@@ -182,3 +182,12 @@ def test_cosimulation_and_reference_hear_the_navigated_neighbours_alike(fmus, ex
     effect = float(np.abs(np.asarray(other["z"]) - np.asarray(ref["z"])).max())
     assert dz < bound and dx < 0.01, (dz, dx)
     assert effect > 10 * bound, effect
+
+
+def test_a_sharded_run_hears_the_navigated_neighbours_as_one_process(fmus):
+    """The neighbours' x_nav crosses the shards' boundary with the broadcast: the same records."""
+    m = _mission("navigated", "simulation.stop_time=6", *LINKED)
+    one, two = cosim.simulate(m, fmus), cosim.simulate(m, fmus, processes=2)
+    assert one.error is None and two.error is None
+    for name in ("x", "z", "u"):
+        assert np.array_equal(np.asarray(one[name]), np.asarray(two[name])), name
