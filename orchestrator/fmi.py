@@ -229,10 +229,11 @@ def folded_sys_path(keep_added: bool = True):
 
 def step_outputs():
     """fmi3DoStep's four output arguments (eventHandlingNeeded, terminateSimulation,
-    earlyReturn, lastSuccessfulTime) as ctypes objects, and their byrefs to pass."""
+    earlyReturn, lastSuccessfulTime) as ctypes objects, and the pointers to them to pass
+    (``ctypes.pointer``s, whose addresses the C loop reads: phase_calls.py)."""
     flags = [ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool()]
     last = ctypes.c_double(0.0)
-    return (*flags, last), tuple(ctypes.byref(o) for o in (*flags, last))
+    return (*flags, last), tuple(ctypes.pointer(o) for o in (*flags, last))
 
 
 def time_reader(slave, last_time=None, raw=None, component=None):

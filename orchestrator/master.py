@@ -8,15 +8,15 @@ made only when due, typed_calls.py), the FMU files and instances (fmu_images.py)
 behind ``on_record(t, values)`` (the run driver and its recorder, driver.py) and manipulators
 (``manipulate``: an instance's calls routed through a function).
 
-The hot loop makes, where the calls are plain FMI 2.0 ones, one ctypes call from one record to
-the next (``_through``; ``sample`` and ``advance`` one each, ``_run_program``): phase_calls.py's
-C loop makes the calls step after step, copies the connected values, checks that every value is
-finite and whether a phase's Integer and Boolean calls are due, and hands over to Python only
-where one of those needs it (``_python_op``).  Without the compiled C loop (``_run_phases``) it
-makes one ctypes call per (instance, phase) and type with every argument prebuilt as a ctypes
-object, with one numpy gather per ``set`` phase, and no dict lookup or object creation.  It
-calls the FMI functions through a
-``ctypes.PyDLL`` view of each library, without ``argtypes``: no per-argument conversion, and the
+The hot loop makes, where the calls are plain FMI 2.0 or FMI 3.0 ones (gets, sets and doSteps of
+Reals), one ctypes call from one record to the next (``_through``; ``sample`` and ``advance``
+one each, ``_run_program``): phase_calls.py's C loop makes the calls step after step, copies the
+connected values, checks that every value is finite and whether a phase's Integer and Boolean
+calls are due, and hands over to Python only where one of those needs it (``_python_op``).
+Without the compiled C loop (``_run_phases``) it makes one ctypes call per (instance, phase) and
+type with every argument prebuilt as a ctypes object, with one numpy gather per ``set`` phase,
+and no dict lookup or object creation.  It calls the FMI functions through a ``ctypes.PyDLL``
+view of each library, without ``argtypes``: no per-argument conversion, and the
 GIL stays held (our slaves are Python, so the pythonfmu wrapper would take it straight back).
 """
 from __future__ import annotations
@@ -203,8 +203,9 @@ class Master:
         return None if read is None else (live, read)
 
     def _clock_ops(self):
-        """The clocks as a ``phase_calls.Program`` (an FMI 2.0 clock read by C, another by
-        Python: a stop) and its clocks, or None without a compiled C loop."""
+        """The clocks as a ``phase_calls.Program`` (an FMI 2.0 clock read by C, an FMI 3.0 one's
+        lastSuccessfulTime compared by C, another read by Python: a stop) and the c_double each
+        reports into (None for Python's), or None without a compiled C loop."""
         if not self._clocks or phase_calls.ops_runner() is None:
             return None
         from fmpy.fmi2 import fmi2LastSuccessfulTime
@@ -217,6 +218,9 @@ class Master:
                 keep.append(reported)
                 ops.append(phase_calls.clock_op(raw.fmi2GetRealStatus, live.component,
                                                 fmi2LastSuccessfulTime, reported, self._t))
+            elif live.fmi == 3:  # what its last fmi3DoStep wrote (``fmi.time_reader``'s value)
+                keep.append(live.last_time())
+                ops.append(phase_calls.reported_time_op(live.last_time(), self._t))
             else:
                 keep.append(None)
                 ops.append(phase_calls.stop_op())
@@ -252,7 +256,8 @@ class Master:
         """``phases`` (and, before phase ``finite_at``, the check that every live value is
         finite) as one ``phase_calls.Program``, what each op is: ``(kind, k, j)``, the op being
         a "call" j of phase k, "typed": phase k's typed calls may be due, "phase": phase k made
-        by Python (a call that is not a plain FMI 2.0 one), "finite": a value is not finite;
+        by Python (a call that is not a plain get, set or doStep of Reals), "finite": a value is
+        not finite;
         ``phases``; for each op the doSteps made before it; the index of the op after the
         finite check."""
         ops, where, keep = [], [], []

@@ -205,3 +205,113 @@ def test_the_ssp_export_of_fmi3_blocks_validates_and_fmpy_ssp_cannot_load_them(t
                               for n in components)
     with pytest.raises(Exception, match=r"Cannot find shared library .*binaries/linux64/"):
         ssp_tools.run_fmpy(archive, 0.1, 1.0)
+
+
+def _master_run(mission_file, fmus: dict, stop: float, monkeypatch, c_loop: bool):
+    """(records, FMU steps, the kinds of the C loop's ops) of a run on ``fmus`` with the C loop
+    or with every call made by Python one by one (as tests/test_phase_calls.py forces it)."""
+    from orchestrator import phase_calls, system
+    from orchestrator.master import Master
+
+    if not c_loop:
+        monkeypatch.setattr(phase_calls, "ops_runner", lambda: None)
+        monkeypatch.setattr(phase_calls, "batch", lambda calls: None)
+    m = load(mission_file, [f"simulation.stop_time={stop}"])
+    master = Master(system.build(m), fmus)
+    rows = []
+    try:
+        master.setup(0.0, stop)
+        assert (master._programs is not None) == c_loop
+        kinds = {kind for kind, _, _ in master._programs[3][1]} if c_loop else set()
+        master.run(m.simulation.step, m.simulation.n_steps, m.simulation.record_every,
+                   lambda t, values: rows.append((t, {k: v.copy() for k, v in values.items()})))
+    finally:
+        master.close()
+        monkeypatch.undo()
+    return rows, master.steps_done, kinds
+
+
+@pytest.mark.parametrize("third", [set(build.BLOCKS), {"wave_field"}, {"drifter", "link"}],
+                         ids=["fmi3", "fmi3-ocean", "fmi3-vehicles-links"])
+def test_the_c_loop_makes_the_fmi3_calls_and_records_the_bits_of_python_s(third, fmus2_all,
+                                                                          fmus3, monkeypatch):
+    """No phase of FMI 3.0 calls left to Python (its Float64 gets, sets and doSteps are C's;
+    the links' typed calls, made when due, stay Python's), and the records, typed ones
+    included, are the bits of the calls made one by one by Python (same process)."""
+    if not _c_loop_here():
+        pytest.skip("no gcc: the master's C loop is not compiled here")
+    fmus = _mixed(fmus2_all, fmus3, third)
+    rows, steps, kinds = _master_run(FIG2_LINKS, fmus, 40.0, monkeypatch, True)
+    python, python_steps, _ = _master_run(FIG2_LINKS, fmus, 40.0, monkeypatch, False)
+    assert "phase" not in kinds and "call" in kinds and "typed" in kinds
+    assert steps == python_steps > 0 and len(rows) == len(python) > 10
+    for (t, a), (u, b) in zip(rows, python):
+        assert t == u and a.keys() == b.keys()
+        for key in a:
+            assert a[key].tobytes() == b[key].tobytes(), (t, key)
+
+
+def _c_loop_here() -> bool:
+    from orchestrator import phase_calls
+
+    return phase_calls.ops_runner() is not None
+
+
+@pytest.fixture(scope="module")
+def raising_probes(fmus, tmp_path_factory) -> dict:
+    """fmi -> a pythonfmu ocean probe not of this project whose do_step raises from t = 1 s
+    (tests/foreign/raising_probe.py), as built (FMI 2.0) and made FMI 3.0 (``fmi3_build``)."""
+    from orchestrator import export_library
+    from tests.foreign import build_fmu
+
+    out = tmp_path_factory.mktemp("raising")
+    probe = build_fmu.build_raising_probe(out)
+    lib = export_library.library(fmi=3)
+    if lib is None:
+        pytest.skip("no FMI 3.0 export library here")
+    return {2: probe, 3: fmi3_build.convert(probe, out / "fmi3" / "raising_probe.fmu", lib)}
+
+
+@pytest.mark.parametrize("others", [2, 3], ids=["fmi2-blocks", "fmi3-blocks"])
+def test_a_failed_fmi3_call_is_the_same_fault_with_or_without_the_c_loop(
+        others, raising_probes, fmus2_all, fmus3, tmp_path, monkeypatch):
+    """The FMI 3.0 probe's fmi3DoStep fails at t = 1 s, among FMI 2.0 or FMI 3.0 blocks: the
+    fault (message, place, FMU steps made, instances never called again) is the one without
+    the C loop, and the one the FMI 2.0 probe gives."""
+    from orchestrator import cosim, phase_calls, system
+    from orchestrator.faults import Fault
+    from orchestrator.master import Master
+
+    if not _c_loop_here():
+        pytest.skip("no gcc: the master's C loop is not compiled here")
+
+    def run(version: int, c_loop: bool):
+        probe = raising_probes[version]
+        if not c_loop:
+            monkeypatch.setattr(phase_calls, "ops_runner", lambda: None)
+            monkeypatch.setattr(phase_calls, "batch", lambda calls: None)
+        path = tmp_path / f"probe{version}.toml"
+        path.write_text((ROOT / "examples" / "fig2_rendezvous.toml").read_text()
+                        + f'\n[blocks.ocean]\nfmu = "{probe}"\n')
+        m = load(path, ["simulation.stop_time=2"])
+        blocks = {b: (fmus3 if others == 3 else fmus2_all)[b] for b in build.BLOCKS}
+        master = Master(system.build(m), cosim.blocks_for(m, blocks))
+        try:
+            master.setup(0.0, 2.0)
+            assert (master._programs is not None) == c_loop
+            assert {image.fmi for image in master.images.values()} == {version, others}
+            assert {i.fmi for n, i in master.instances.items() if n.startswith("ocean")} \
+                == {version}
+            with pytest.raises(Fault) as err:
+                master.run(0.1, 20, 5, lambda t, values: None)
+        finally:
+            master.close()
+            monkeypatch.undo()
+        return (str(err.value), err.value.where, master.steps_done,
+                sorted(n for n, live in master.instances.items() if live.failed))
+
+    with_c = run(3, True)
+    assert "ocean0: doStep returned fmi2Fatal at t=1 s" in with_c[0] and with_c[2] > 0
+    assert with_c[3] == ["ocean0"]
+    assert run(3, False) == with_c
+    assert run(2, True) == with_c

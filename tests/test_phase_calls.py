@@ -1,7 +1,8 @@
 """A phase's calls made by one C function (orchestrator/phase_calls.py) against the same calls
-made one by one: the same calls in the same order with the same arguments, the stop at the first
-status worse than Warning, the call that left a Python exception named; and a mission's records
-bit for bit the same with and without batches (one process, the same FMUs)."""
+made one by one: the same calls in the same order with the same arguments (FMI 2.0 and FMI 3.0),
+the stop at the first status worse than Warning, the call that left a Python exception named; and
+a mission's records bit for bit the same with and without batches (one process, the same FMUs).
+The FMI 3.0 blocks' missions: tests/test_fmi3.py."""
 from __future__ import annotations
 
 import ctypes
@@ -13,7 +14,7 @@ import sysconfig
 import numpy as np
 import pytest
 
-from orchestrator import lockstep, mission, phase_calls, system
+from orchestrator import fmi, lockstep, mission, phase_calls, system
 from orchestrator.master import Master
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -22,6 +23,7 @@ pytestmark = pytest.mark.skipif(phase_calls.runner() is None,
 
 FAKE_FMU = r'''
 #include <Python.h>
+#include <stdbool.h>
 #include <stddef.h>
 /* a component is an int: the status its next call answers (-1: raise a Python error) */
 static int log_[64][4];
@@ -45,6 +47,19 @@ int fmi2GetReal(int *c, const unsigned *vr, size_t n, double *v)
 { v[0] = 42.0; return answer(c, 2, vr, n); }
 int fmi2DoStep(int *c, double t, double h, int flag)
 { times[made] = t + 1000.0 * h; log_[made][3] = flag; return answer(c, 3, NULL, 0); }
+/* FMI 3.0: the log's fourth column is nValues (a get, a set) or the flag (a doStep) */
+int fmi3SetFloat64(int *c, const unsigned *vr, size_t n, const double *v, size_t nv)
+{ times[made] = v[0]; log_[made][3] = (int)nv; return answer(c, 4, vr, n); }
+int fmi3GetFloat64(int *c, const unsigned *vr, size_t n, double *v, size_t nv)
+{ v[0] = 43.0; log_[made][3] = (int)nv; return answer(c, 5, vr, n); }
+int fmi3DoStep(int *c, double t, double h, bool flag, bool *event, bool *terminate, bool *early,
+               double *last)
+{
+    times[made] = t + 1000.0 * h;
+    log_[made][3] = flag;
+    *event = true, *terminate = false, *early = true, *last = t + 0.5 * h;
+    return answer(c, 6, NULL, 0);
+}
 int calls_made(void) { return made; }
 int call_log(int k, int i) { return log_[k][i]; }
 double call_time(int k) { return times[k]; }
@@ -78,6 +93,23 @@ def _calls(lib, statuses, t, h):
              (lib.fmi2DoStep, (ptrs[1], t, h, ctypes.c_int(1))),
              (lib.fmi2GetReal, (ptrs[2], vr_get, ctypes.c_size_t(1), out)))
     return calls, comps, values
+
+
+def _calls3(lib, statuses, t, h):
+    """The FMI 3.0 twins of ``_calls`` (nValues 3, unlike the count 1, so that a swap shows),
+    and the doStep's outputs (``fmi.step_outputs``: the objects the master passes)."""
+    comps = [ctypes.c_int(s) for s in statuses]
+    ptrs = [ctypes.c_void_p(ctypes.addressof(c)) for c in comps]
+    values = (ctypes.c_double * 2)(7.5, 0.0)
+    vr_set, vr_get = (ctypes.c_uint * 1)(11), (ctypes.c_uint * 1)(22)
+    ptr = ctypes.cast(values, ctypes.POINTER(ctypes.c_double))
+    out = ctypes.cast(ctypes.addressof(values) + 8, ctypes.POINTER(ctypes.c_double))
+    one, three = ctypes.c_size_t(1), ctypes.c_size_t(3)
+    outputs, refs = fmi.step_outputs()
+    calls = ((lib.fmi3SetFloat64, (ptrs[0], vr_set, one, ptr, three)),
+             (lib.fmi3DoStep, (ptrs[1], t, h, ctypes.c_bool(True), *refs)),
+             (lib.fmi3GetFloat64, (ptrs[2], vr_get, one, out, three)))
+    return calls, (comps, refs), values, outputs
 
 
 def _log(lib):
@@ -123,13 +155,92 @@ def test_a_python_error_left_by_a_call_surfaces_naming_that_call(fake):
     assert at.value == 1 and fake.calls_made() == 2
 
 
-def test_what_is_not_a_plain_fmi2_call_has_no_batch(fake):
+def test_what_is_not_a_plain_call_of_reals_has_no_batch(fake):
     t, h = ctypes.c_double(0.0), ctypes.c_double(0.1)
     calls, _alive, _ = _calls(fake, [0, 0, 0], t, h)
     python = (lambda *a: 0, calls[0][1])  # a manipulator's function
     assert phase_calls.batch((python, *calls[1:])) is None
-    five = (calls[2][0], (*calls[2][1], ctypes.c_size_t(1)))  # fmi3: nValues after the values
-    assert phase_calls.batch((calls[0], five)) is None
+    calls3, _alive3, _, outputs = _calls3(fake, [0, 0, 0], t, h)
+    assert phase_calls.batch(calls3) is not None
+    odd = (calls3[2][0], (*calls3[2][1][:4], ctypes.c_int(3)))  # nValues not a size_t
+    assert phase_calls.batch((calls3[0], odd)) is None
+    fn, args = calls3[1]
+    byref = (fn, (*args[:4], *(ctypes.byref(o) for o in outputs)))  # no address to read
+    assert phase_calls.batch((calls3[0], byref)) is None
+    wrong = (fn, (*args[:4], *args[5:], args[4]))  # lastSuccessfulTime where a flag goes
+    assert phase_calls.batch((calls3[0], wrong)) is None
+
+
+def _one_by_one3(lib, statuses, t, h):
+    calls, alive, values, outputs = _calls3(lib, statuses, t, h)
+    lib.reset()
+    for fn, args in calls:
+        fn(*args)
+    return _log(lib), list(values), [o.value for o in outputs]
+
+
+def test_fmi3_calls_made_by_c_are_the_calls_python_makes(fake):
+    """nValues after the values, the flag as an fmi3Boolean, the doStep's outputs written where
+    the master reads them; in a batch, in a program, and in a program between FMI 2.0 calls."""
+    t, h = ctypes.c_double(2.5), ctypes.c_double(0.1)
+    python_log, python_values, python_outputs = _one_by_one3(fake, [0, 0, 0], t, h)
+    assert python_log == [(4, 11, 1, 3, 7.5), (6, -1, 0, 1, 2.5 + 100.0), (5, 22, 1, 3, 0.0)]
+    assert python_values == [7.5, 43.0] and python_outputs == [True, False, True, 2.55]
+    for how in ("batch", "program"):
+        calls, _alive, values, outputs = _calls3(fake, [0, 0, 0], t, h)
+        fake.reset()
+        if how == "batch":
+            run, arguments, n, _, _ = phase_calls.batch(calls)
+            assert run(*arguments) == n == 3
+        else:
+            assert _program(calls).run(0) == 3
+        assert _log(fake) == python_log, how
+        assert list(values) == python_values and [o.value for o in outputs] == python_outputs
+    calls2, _alive2, values2 = _calls(fake, [0, 0, 0], t, h)
+    calls3, _alive3, values3, _ = _calls3(fake, [0, 0, 0], t, h)
+    mixed = (calls2[0], calls3[1], calls2[2], calls3[2])
+    fake.reset()
+    for fn, args in mixed:
+        fn(*args)
+    one_by_one = _log(fake)
+    fake.reset()
+    values2[1] = values3[1] = 0.0
+    assert _program(mixed).run(0) == 4 and _log(fake) == one_by_one
+    assert [what for what, *_ in one_by_one] == [1, 6, 2, 5]
+    assert (values2[1], values3[1]) == (42.0, 43.0)
+
+
+@pytest.mark.parametrize("status", [1, 2, 3, 4, -1])
+def test_an_fmi3_call_stops_c_where_it_fails_and_is_named(fake, status):
+    """fmi3 statuses are FMI 2.0's numbers: Warning goes on, Discard, Error, Fatal stop, as a
+    Python exception the call leaves does."""
+    t, h = ctypes.c_double(0.0), ctypes.c_double(0.1)
+    calls, _alive, _, _ = _calls3(fake, [0, status, 0], t, h)
+    program = _program(calls)
+    fake.reset()
+    if status < 0:
+        with pytest.raises(RuntimeError, match="raised in the FMU"):
+            program.run(0)
+        assert program.at.value == 1 and fake.calls_made() == 2
+    elif status == 1:
+        assert program.run(0) == 3 and fake.calls_made() == 3
+    else:
+        assert program.run(0) == 1 and program.status.value == status
+        assert program.at.value == 1 and fake.calls_made() == 2
+
+
+def test_an_fmi3_clock_stops_c_only_where_its_reported_time_is_off():
+    t, reported = ctypes.c_double(2.0), ctypes.c_double(2.0)
+    program = phase_calls.Program([phase_calls.reported_time_op(reported, t)], ())
+    assert program.run(0) == 1
+    reported.value = 2.0 + 1.5e-9  # within 1e-9 of t, relative: fine
+    assert program.run(0) == 1
+    reported.value = 2.0 + 2.5e-9
+    assert program.run(0) == 0
+    t.value = reported.value = 0.5
+    assert program.run(0) == 1
+    reported.value = 0.5 + 2e-9  # below 1 s: absolute
+    assert program.run(0) == 0
 
 
 def _program(calls, extra=()):
