@@ -127,8 +127,9 @@ class ReferenceStepper:
              for side, npos in (("left", pos - 1), ("right", pos + 1))]
             for pos, i in enumerate(mission.order)]
         self.held = self.sent = None  # per position and side: the held message, what was sent
-        #: sensors.neighbours = "navigated": a neighbour's x is what its logic last said (its
-        #: filter's x for now, published at the step before, as the controller FMU's x_nav)
+        #: sensors.neighbours = "navigated": a neighbour's x, v, a are what its logic last said
+        #: (its filter's for now, published at the step before, as the controller FMU's x_nav,
+        #: v_nav, a_nav)
         self.navigated = mission.sensors.neighbours == "navigated"
         self._heard_cache = {}  # held message -> the Broadcast it carries
 
@@ -245,19 +246,21 @@ class ReferenceStepper:
         v = self.vehicle.velocity(vs, fx)
         return v, self.vehicle.acceleration(vs, fx), fx, fz
 
-    def said(self, x):
-        """The neighbours' positions as the controllers hear them: the true x (a list), or
-        with sensors.neighbours = "navigated" each logic's navigated x."""
+    def said(self, x, v, a):
+        """The neighbours' (x, v, a) as the controllers hear them: the true ones (lists), or
+        with sensors.neighbours = "navigated" each logic's navigated x, v, a."""
         if self.navigated:
-            return [lg.navigated_x for lg in self.logic]
-        return x
+            lg = self.logic
+            return ([g.navigated_x for g in lg], [g.navigated_v for g in lg],
+                    [g.navigated_a for g in lg])
+        return x, v, a
 
     def listen(self, t) -> None:
-        """What every link holds at t: the senders' x (or what they say of it), v, a at t and
+        """What every link holds at t: the senders' x, v, a at t (or what they say of them) and
         their broadcasts (as the links see them in the co-simulation: decided one step before)."""
         v, a = self.sensed[0].tolist(), self.sensed[1].tolist()
         x = self.x.tolist()
-        said = self.said(x)
+        said, v, a = self.said(x, v, a)
         told = [_BROADCAST_VALUES(lg.broadcast) for lg in self.logic]
         self.sent = [[None, None] for _ in range(self.n)]
         self.held = [[None, None] for _ in range(self.n)]
@@ -291,12 +294,12 @@ class ReferenceStepper:
         if self.links is not None:
             return self._linked_commands(t, x, z, v, a, fz)
         x, z, v, a, fz = (q.tolist() for q in (x, z, v, a, fz))
-        xn = self.said(x)
+        xn, vn, an = self.said(x, v, a)
         out = np.empty((3, self.n))
         for i, (logic, l, r) in enumerate(zip(self.logic, self.left.tolist(), self.right.tolist())):
             if logic.observer is None:
-                out[:, i] = logic.command(t, x[i], z[i], v[i], a[i], fz[i], xn[l], v[l], a[l],
-                                          xn[r], v[r], a[r])
+                out[:, i] = logic.command(t, x[i], z[i], v[i], a[i], fz[i], xn[l], vn[l], an[l],
+                                          xn[r], vn[r], an[r])
             else:
                 out[:, i] = logic.command(t, *self.relative_view(logic, i, t, x, z, v, a, fz),
                                           ranges=self.ranges(t, x, i))
@@ -389,7 +392,7 @@ class ReferenceStepper:
         before = [autonomy.Broadcast(**vars(lg.broadcast)) for lg in self.logic]
         n = self.n
         xs = x.tolist()
-        xn = self.said(x)  # (taken before any logic says where it is after t)
+        xn = self.said(x, None, None)[0]  # (taken before any logic says where it is after t)
         for i, logic in enumerate(self.logic):
             l, r = max(i - 1, 0), min(i + 1, n - 1)
             if logic.observer is None:
@@ -405,7 +408,7 @@ class ReferenceStepper:
         """decide() over links: the held messages, then each link commits t."""
         heard = [[self._broadcast(m) for m in pair] for pair in self.held]
         x_ = x.tolist()
-        said = self.said(x_)
+        said = self.said(x_, None, None)[0]
         for pos, (pair, sent) in enumerate(zip(self.links, self.sent)):
             for k, (lk, j) in enumerate(zip(pair, (pos - 1, pos + 1))):
                 if lk is not None:

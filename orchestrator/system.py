@@ -17,8 +17,8 @@ Call order per communication step t_n -> t_n + h (all values at t_n are fresh, n
 5. ocean_i, ctrl_i doStep                          (advance their clocks / internal state: the
                                                     controllers decide at t_n)
 6. ctrl_i    get its broadcast (phase, estimates, ...: decided at t_n, heard at t_n + h) and,
-             with [sensors] neighbours = "navigated", its x_nav (its navigated x at t_n + h),
-             which the neighbours then read as its position in place of its vehicle's x
+             with [sensors] neighbours = "navigated", its x_nav, v_nav, a_nav (its navigated
+             x, v, a at t_n + h), which the neighbours then read in place of its vehicle's
 
 In this order every stamp equals its reader's own instant, so the stamps change nothing here; a
 master with another order (Jacobi: fmpy.ssp, ecos) hands values one step old, and the stamps let
@@ -354,7 +354,7 @@ class _Signals:
     neighbour: tuple  # what a controller reads of a neighbour's vehicle (none: a relative law)
     paper: bool  # the paper's law (absolute positions) rather than a relative one
     linked: bool  # the mission has [link]
-    navigated: bool  # a neighbour's x is what its controller says (sensors.neighbours)
+    navigated: bool  # a neighbour's x, v, a are what its controller says (sensors.neighbours)
 
 
 def _signals(mission: Mission) -> _Signals:
@@ -422,9 +422,9 @@ def _wire_neighbour(mission: Mission, s: _Signals, i: int, side: str, j: int, he
     _, vehicle_, ctrl = names(i)
     _, their_vehicle, their_ctrl = names(j)
     into = lambda var: (ctrl, sig.neighbour_input(var, side))  # noqa: E731
-    # their x: from their vehicle (the truth), or what their controller navigates
-    said = sig.NAVIGATED.name
-    source = lambda var: ((their_ctrl, said) if s.navigated and var == s.position[0]  # noqa: E731
+    # their x, v, a: from their vehicle (the truth), or what their controller navigates
+    said = dict(zip(sig.names(sig.NEIGHBOUR), sig.names(sig.NAVIGATED_STATE)))
+    source = lambda var: ((their_ctrl, said[var]) if s.navigated and var in said  # noqa: E731
                           else (their_vehicle, var))
     if not s.linked:
         for var in s.neighbour:
@@ -442,8 +442,8 @@ def _wire_neighbour(mission: Mission, s: _Signals, i: int, side: str, j: int, he
         wire((their_vehicle, s.position[0]), (lk, s.position[0]))
     else:
         instance = Instance(lk, LINK, link_parameters(mission, i, side))
-        # the sender's x (the range's truth; navigated: what it says), v, a (the paper's law
-        # reads their held copies; a relative one does not) and broadcast
+        # the sender's x (the range's truth), v, a (navigated: what it says of all three; the
+        # paper's law reads their held copies, a relative one does not) and broadcast
         for var in sig.names(sig.NEIGHBOUR):
             wire(source(var), (lk, var))
         for var in heard:
@@ -496,7 +496,8 @@ def _call_order(mission: Mission, s: _Signals, connections: list[Connection], li
     u, recover = sig.COMMAND.name, sig.RECOVER.name
     commands = (*sig.names(sig.CONTROL), recover)
     # (and where each says it is, when the neighbours hear that: decided with the broadcast)
-    broadcast = (*sig.names(sig.BROADCAST), *((sig.NAVIGATED.name,) if s.navigated else ()))
+    broadcast = (*sig.names(sig.BROADCAST), *(sig.names(sig.NAVIGATED_STATE) if s.navigated
+                                              else ()))
     feedthrough = tuple(v for v in s.state if v not in s.position)  # v, a: the flow's images
     through_links = _link_phases(connections, links)
     # what the master reads of a vehicle after its step: its position (and the pump's budget)

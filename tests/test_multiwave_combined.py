@@ -145,19 +145,21 @@ def test_given_waves_travel_as_appended_parameters_and_round_trip():
 
 def test_the_appended_parameters_come_after_every_other_controller_variable(fmus):
     """The value references of the variables a controller FMU had keep their numbers: the given
-    waves' parameters are declared after them, and the navigated x (signals.NAVIGATED, added
-    later still) after those."""
+    waves' parameters are declared after them, and the navigated x, v, a
+    (signals.NAVIGATED_STATE, added later still) after those, in that order."""
     from fmpy import read_model_description
 
     from fmus.model import signals
 
     md = read_model_description(str(fmus["controller"]))
     refs = {v.name: v.valueReference for v in md.modelVariables}
-    later = {p.name for p in APPENDED_PARAMETERS} | {signals.NAVIGATED.name}
+    said = signals.names(signals.NAVIGATED_STATE)
+    later = {p.name for p in APPENDED_PARAMETERS} | set(said)
     appended = [refs[p.name] for p in APPENDED_PARAMETERS]
     others = [vr for name, vr in refs.items() if name not in later]
     assert min(appended) > max(others)
-    assert refs[signals.NAVIGATED.name] > max(appended)
+    assert said[0] == signals.NAVIGATED.name and refs[said[0]] > max(appended)
+    assert refs[said[0]] < refs[said[1]] < refs[said[2]]
 
 
 def test_given_waves_need_a_superposition_ocean_with_that_many_waves():

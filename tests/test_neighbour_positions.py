@@ -10,7 +10,7 @@ import re
 import numpy as np
 import pytest
 
-from fmus.model import autonomy, signals
+from fmus.model import autonomy, navigation, signals
 from orchestrator import cosim, mission as mission_mod, monolithic, system
 import cli_process
 from fmu_harness import Harness
@@ -23,6 +23,7 @@ BIASED = ["navigation.beacons=[[-3000.0, -99.0], [-2000.0, -99.0]]",
           "navigation.sound_speed_error=0.05", "sensors.position_period=1.0",
           "sensors.position_sigma=0.1", "simulation.step=0.5", "simulation.record_interval=0.5"]
 LINKED = ["link.delay=0.5", "link.period=1.0", "link.loss=0.2", "link.seed=1"]
+DRAG = ['drifter.model="drag"', "drifter.cd_over_m=4.0"]  # Fig. 3's vehicle: law (14)
 
 
 def _mission(neighbours, *extra):
@@ -82,19 +83,72 @@ def test_navigated_neighbours_are_wired_from_the_neighbours_controller(extra):
     var = "x" if extra else signals.neighbour_input("x", "left")
     assert _sources(exact, receiver, var) == {(vehicle_j, "x")}
     assert _sources(nav, receiver, var) == {(ctrl_j, signals.NAVIGATED.name)}
-    # v and a still come from the vehicle; the range's receiver is the true own x
-    v_var = "v" if extra else signals.neighbour_input("v", "left")
-    assert _sources(nav, receiver, v_var) == {(vehicle_j, "v")}
-    if extra:
+    # v and a too: from their controller's filter (v_nav, a_nav), exact: from the vehicle
+    for q, said in (("v", "v_nav"), ("a", "a_nav")):
+        q_var = q if extra else signals.neighbour_input(q, "left")
+        assert _sources(exact, receiver, q_var) == {(vehicle_j, q)}
+        assert _sources(nav, receiver, q_var) == {(ctrl_j, said)}
+    # nothing a controller hears of a neighbour comes from that neighbour's vehicle any more
+    assert not any(c.src[0] == vehicle_j for c in nav.connections if c.dst[0] == receiver)
+    if extra:  # the range's receiver is the true own x
         assert _sources(nav, receiver, signals.RECEIVER.name) == {(system.names(i)[1], "x")}
     # read with the broadcast after the controllers' step, and once after initialisation
+    said = signals.names(signals.NAVIGATED_STATE)
+    assert said == ("x_nav", "v_nav", "a_nav")
     for phases in (nav.schedule[-1:], nav.prologue[-1:]):
-        assert any(inst == ctrl_j and signals.NAVIGATED.name in vs
+        assert any(inst == ctrl_j and set(said) <= set(vs)
                    for p in phases for inst, vs in p.calls)
-    assert not any(signals.NAVIGATED.name in vs for p in exact.schedule for _, vs in p.calls)
+    assert not any(set(said) & set(vs) for p in exact.schedule for _, vs in p.calls)
 
 
 # --- the FMU variable -----------------------------------------------------------------------
+
+def _filter_motion(logic, t, z_measured):
+    """(v, a) the filter's state gives at t, written out here from its state vector: drag
+    s = (x, v, b), dv/dt = -c (v - f - b); Lagrangian s = (x, b), v = f + b; f the wave's fx at
+    the estimate and the measured depth."""
+    f = logic.nav.filter
+    fx = navigation.flow_x(f.s[0], z_measured, t, f.H, f.wave)[0]
+    if f.second_order:
+        return f.s[1], -f.c * (f.s[1] - fx - f.s[2])
+    return fx + f.s[1], 0.0
+
+
+@pytest.mark.parametrize("vehicle", [(), DRAG], ids=["lagrangian", "drag"])
+def test_the_controller_fmu_says_how_its_filter_moves_it(fmus, vehicle):
+    """v_nav, a_nav after initialisation and after each step: the filter's velocity and its rate
+    for the next communication point, the flow taken at the depth measured at the step (at
+    deployment: the start height's), the DrifterLogic's given the same inputs."""
+    m = _mission("navigated", *vehicle)
+    settings = system.controller_settings(m, 0, m.order[0])
+    logic = autonomy.DrifterLogic(settings)
+    z = -10.0
+    inputs = dict(x=1.5, z=z, v=0.2, a=0.01, fz=0.05, x_right=16.0, v_right=0.1)
+    with Harness(fmus["controller"], **settings.to_parameters()) as h:
+        zm0 = settings.z_start + logic.nav.depth(0.0, 0.0)  # (depth(t, 0): the error at t)
+        want = _filter_motion(logic, 0.0, zm0)
+        assert (logic.navigated_v, logic.navigated_a) == pytest.approx(want, rel=1e-12, abs=1e-15)
+        assert (h.get("v_nav"), h.get("a_nav")) == pytest.approx(want, rel=1e-12, abs=1e-15)
+        seen = []
+        for n in range(6):
+            t = n * 0.5
+            h.set(**inputs)
+            h.get("u")
+            h.step(0.5)
+            zm = logic.nav.depth(t, z)
+            logic.advance(t, 0.5, inputs["x"], z, inputs["v"], inputs["a"], inputs["fz"], 0.0,
+                          inputs["x_right"], autonomy.Broadcast(), autonomy.Broadcast())
+            want = _filter_motion(logic, t + 0.5, zm)
+            assert (logic.navigated_v, logic.navigated_a) == pytest.approx(want, rel=1e-12,
+                                                                           abs=1e-12)
+            got = (h.get("v_nav"), h.get("a_nav"))
+            assert got == pytest.approx(want, rel=1e-9, abs=1e-12)
+            seen.append(got[0])
+            inputs["x"] += 0.1
+        assert np.ptp(seen) > 1e-3  # the estimate moves with the fixes (not a held start value)
+        if not vehicle:
+            assert h.get("a_nav") == 0.0  # the Lagrangian filter carries no acceleration
+
 
 def test_the_controller_fmu_says_where_its_filter_puts_it(fmus):
     """x_nav after initialisation is the filter's first fix (the deployment's), after each step
@@ -182,6 +236,43 @@ def test_cosimulation_and_reference_hear_the_navigated_neighbours_alike(fmus, ex
     effect = float(np.abs(np.asarray(other["z"]) - np.asarray(ref["z"])).max())
     assert dz < bound and dx < 0.01, (dz, dx)
     assert effect > 10 * bound, effect
+
+
+def _reference_hearing_true_motion(m):
+    """The reference with the neighbours' navigated x but their true v and a (what a wiring
+    that left v, a on the vehicles would compute)."""
+    said = monolithic.ReferenceStepper.said
+
+    def x_only(self, x, v, a):
+        return said(self, x, v, a)[0], v, a
+    monolithic.ReferenceStepper.said = x_only
+    try:
+        return monolithic.simulate(m)
+    finally:
+        monolithic.ReferenceStepper.said = said
+
+
+@pytest.mark.parametrize("extra", [(), LINKED], ids=["direct", "link"])
+def test_cosimulation_and_reference_hear_the_navigated_motion_alike(fmus, extra):
+    """Drag vehicles, whose law (14) reads the neighbours' y = c x + v and dy/dt = c v + a: the
+    neighbours' v and a are their filters' (v_nav, a_nav after the step at t_n, heard at
+    t_n + h) in both.  Bound on z as above, a tenth of M h; on x, what that depth error moves
+    the flow by over the mission, |dfx/dz| <= alpha (pi/H)^2, times the bound and the stop
+    time (0.06 m; measured 0.01 m, dz 0.03 m).  The filters' motion matters: hearing the true
+    v and a instead moves z by 5.5-6 m within these 12 s (more than five bounds)."""
+    m = _mission("navigated", "simulation.stop_time=12", *DRAG, *extra)
+    assert m.drifter.model == "drag"
+    run, ref = cosim.simulate(m, fmus), monolithic.simulate(m)
+    other = _reference_hearing_true_motion(m)
+    assert run.error is None and ref.error is None and other.error is None
+    bound = 0.1 * m.controller.M * m.simulation.step
+    w = m.wave
+    x_bound = w.alpha * (np.pi / w.H) ** 2 * bound * m.simulation.stop_time
+    dz = float(np.abs(np.asarray(run["z"]) - np.asarray(ref["z"])).max())
+    dx = float(np.abs(np.asarray(run["x"]) - np.asarray(ref["x"])).max())
+    effect = float(np.abs(np.asarray(other["z"]) - np.asarray(ref["z"])).max())
+    assert dz < bound and dx < x_bound, (dz, dx, x_bound)
+    assert effect > 5 * bound, effect
 
 
 def test_a_sharded_run_hears_the_navigated_neighbours_as_one_process(fmus):

@@ -68,8 +68,9 @@ class Controller(Slave):
         self._parameters(APPENDED_PARAMETERS)  # last: the others keep their value references
         # after them: where this drifter says it is (its navigated x, for the neighbours that
         # hear positions from what is sent: [sensors] neighbours = "navigated")
-        self.output(signals.NAVIGATED.name, signals.NAVIGATED.description, signals.NAVIGATED.unit,
-                    derived=False)
+        # and how it says it moves (after x_nav: x_nav keeps its value reference)
+        for sg in signals.NAVIGATED_STATE:
+            self.output(sg.name, sg.description, sg.unit, derived=False)
         self.logic = None
         self._t_in = 0.0  # this FMU's time when its inputs were last set
         self._dt = 0.0  # the last communication step
@@ -94,6 +95,7 @@ class Controller(Slave):
         self.failure = self.logic.failure
         self.recover = self.logic.recover
         self.x_nav = self.logic.navigated_x
+        self.v_nav, self.a_nav = self.logic.navigated_v, self.logic.navigated_a
         self._last_sample = sampling.NO_STAMP
 
     def _absolute(self) -> bool:
@@ -167,6 +169,7 @@ class Controller(Slave):
             self.recover = logic.recover
         self.failure = logic.failure
         self.x_nav = logic.navigated_x
+        self.v_nav, self.a_nav = logic.navigated_v, logic.navigated_a
 
     def refresh(self):
         logic = self.logic

@@ -159,12 +159,16 @@ class DrifterLogic:
                 s.sensors_seed, s.nav_q_free, s.nav_q_model,
                 v_sigma=s.scales[sensors.SIGNALS.index("v")], wave=self.flow_model,
                 x_start=s.x_start, fz_sigma=s.fz_sigma, fz_bias=s.fz_bias,
-                depth_bias=s.depth_bias, positioning=array, flow=flow)
+                depth_bias=s.depth_bias, positioning=array, flow=flow, z_start=s.z_start)
         #: where this drifter says it is (signals.NAVIGATED): its filter's x for the next
         #: communication point; without fixes the x it read last (at deployment: x_start)
         self.navigated_x = float(s.x_start)
+        #: and how it says it moves (signals.NAVIGATED_MOTION): its filter's (v, a) for that
+        #: point; without fixes the (v, a) it read last (at deployment: at rest)
+        self.navigated_v = self.navigated_a = 0.0
         if self.nav is not None and self.nav.position() is not None:
             self.navigated_x = self.nav.position()
+            self.navigated_v, self.navigated_a = self.nav.motion()
 
     # -- the vertical command at time t (pure) -------------------------------------------------
     def heard(self, t, x, v, a, t_sent, present: bool):
@@ -341,7 +345,11 @@ class DrifterLogic:
         if self.nav is not None:  # the fix due at t, the prediction to t + h with the wave known
             self.nav.advance(t, h, true_x, true_z, self.flow_model)
             navigated = self.nav.position()
-        self.navigated_x = true_x if navigated is None else navigated
+        if navigated is None:
+            self.navigated_x, self.navigated_v, self.navigated_a = true_x, v, a
+        else:
+            self.navigated_x = navigated
+            self.navigated_v, self.navigated_a = self.nav.motion()
         wp = self.wave_position
         if wp is not None:  # the fz of t read, the prediction to t + h on the waves known
             if self.waves is not None and len(self.waves) > 1 and \

@@ -281,7 +281,8 @@ class Navigation:
 
     def __init__(self, vehicle, H, position_sigma, position_period, depth_sigma, seed,
                  q_free, q_model, v_sigma, wave=None, x_start=0.0, t_start=0.0,
-                 fz_sigma=0.0, fz_bias=0.0, depth_bias=0.0, positioning=None, flow=flow_x):
+                 fz_sigma=0.0, fz_bias=0.0, depth_bias=0.0, positioning=None, flow=flow_x,
+                 z_start=None):
         self.sigma, self.period = float(position_sigma), float(position_period)
         self.depth_sigma = float(depth_sigma)
         self.depth_bias = float(depth_bias)
@@ -308,6 +309,10 @@ class Navigation:
         # the first fix at deployment (x_start: where the ship put the drifter), so the estimate
         # does not depend on whatever inputs a master sets before the first step
         self._start(t_start, x_start)
+        #: the measured depth the last prediction held (``motion`` takes the flow there); at
+        #: deployment the start height's measured (mid-depth if none is given)
+        self._held_depth = (-0.5 * float(H) if z_start is None else float(z_start)) + \
+            self._now[1]
 
     def _snapshot(self, t):
         f = self.filter
@@ -350,6 +355,16 @@ class Navigation:
         s = self._now[2]
         return None if s is None else float(s[0])
 
+    def motion(self):
+        """The filter's (v, a) at the latest communication point it has predicted to, the flow
+        taken at the measured depth the prediction held (the step's: the next depth is not
+        measured yet), or None without position fixes."""
+        t, _, s, wave, _ = self._now
+        if s is None:
+            return None
+        _, v, a = self.filter.state(t, self._held_depth, s, wave)
+        return v, a
+
     def depth(self, t, z):
         """The measured depth at t."""
         return z + self._at(t)[1]
@@ -378,5 +393,6 @@ class Navigation:
                     self.fixes += 1
                 self.next_fix += self.period
             f.predict(t, h, zm)
+            self._held_depth = zm
         self._before = self._now
         self._now = self._snapshot(t + h)

@@ -354,9 +354,9 @@ LEADING_PARAMETERS = (
                 f"scale of the {name} signal for the noise model (docs/estimation.md)", 0.0)
       for name, unit in zip(SENSED, ("m", "m", "m/s", "m/s", "m/s2"))),
 )
-#: declared after every other variable of the controller FMU but its navigated x (declared after
-#: them, signals.NAVIGATED), so the value references of the variables before them stay what they
-#: were
+#: declared after every other variable of the controller FMU but its navigated x, v, a (declared
+#: after them, signals.NAVIGATED_STATE), so the value references of the variables before them
+#: stay what they were
 APPENDED_PARAMETERS = tuple(
     Parameter(f"{item}{i}", "real", unit, f"several waves given (estimate false): wave {i}'s "
               f"{what} (alpha 0: no such wave)", lo)

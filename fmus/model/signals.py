@@ -118,6 +118,15 @@ ESTIMATES = tuple(s.name for s in BROADCAST if s.name.endswith("_hat"))  #: reco
 #: it reads of itself there (the x it read last without position fixes)
 NAVIGATED = Signal("x_nav", "m", "own position as navigated: the filter's x for the next "
                    "communication point (to the neighbours)")
+#: and how it says it moves (declared after x_nav): its filter's velocity and acceleration for
+#: that point, the flow taken at the depth measured at the step (the prediction's); the drag
+#: filter's acceleration -c (v - f - b), the Lagrangian filter's 0 (law (9) reads none)
+NAVIGATED_MOTION = (Signal("v_nav", "m/s", "own velocity as navigated: the filter's v for the "
+                           "next communication point (to the neighbours)"),
+                    Signal("a_nav", "m/s2", "own acceleration as navigated: the filter's dv/dt "
+                           "for the next communication point (drag; 0 Lagrangian)"))
+#: what the neighbours hear of a drifter with [sensors] neighbours = "navigated": x, v, a
+NAVIGATED_STATE = (NAVIGATED, *NAVIGATED_MOTION)
 
 # --- the link: one sender's signals in, the last message that arrived out (fmus/model/link.py) --
 #: what a link carries: the sender vehicle's x, v, a and every field of its controller's broadcast
