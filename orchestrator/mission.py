@@ -204,7 +204,7 @@ class Sensing:
     #: this of the surface [m] (None: the antenna's GPS fix, i.e. the true z >= 0)
     surface_depth: float | None = None
     #: where a controller's neighbours' positions come from: "exact" (their true x, as the
-    #: paper's communication gives it) or "navigated" (what each sends: its filter's x)
+    #: paper's communication gives it) or "navigated" (what each sends: its filter's x, v, a)
     neighbours: str = "exact"
 
     @property
@@ -603,7 +603,7 @@ CHOICES: dict[str, tuple[tuple[str, ...], str]] = {
                                      "the step or re-evaluated at every RK4 stage"),
     "simulation.coupling": (COUPLING, "the flow extrapolated along the path over a step, or held"),
     "sensors.neighbours": (NEIGHBOUR_POSITIONS, "the neighbours' true positions, or what each "
-                           "sends: its navigated x (docs/sensing.md, Neighbours)"),
+                           "sends: its navigated x, v, a (docs/sensing.md, Neighbours)"),
     "link.channel": (CHANNELS, "every link on its own with a given delay and period, or one "
                      "shared half-duplex channel in slots (docs/links.md)"),
 }
