@@ -114,7 +114,8 @@ CONTRACT: dict[str, tuple[Var, ...]] = {
             rename=lambda n, side=side: signals.neighbour_input(n, side),
             prefix=f"optional: {side} neighbour's ")),
         *_signals((signals.DISCRETE_REVISION,), "output", required=False, prefix=_REVISION_NOTE),
-        # where it says it is and how it moves (read with [sensors] neighbours = "navigated", docs/sensing.md)
+        # where it says it is and how it moves (read with [sensors] neighbours = "navigated",
+        # docs/sensing.md)
         *_signals(signals.NAVIGATED_STATE, "output", required=False,
                   prefix='optional (read when the mission has [sensors] neighbours = "navigated"): '),
         # the Settings' encoding: optional, a controller takes those it has
