@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from fmpy.fmi1 import FMICallException
+from fault_outcome import fault_outcome
 from fmu_surgery import altered
 
 from orchestrator import api, build, contract, fmi3_build
@@ -279,7 +280,6 @@ def test_a_failed_fmi3_call_is_the_same_fault_with_or_without_the_c_loop(
     fault (message, place, FMU steps made, instances never called again) is the one without
     the C loop, and the one the FMI 2.0 probe gives."""
     from orchestrator import cosim, phase_calls, system
-    from orchestrator.faults import Fault
     from orchestrator.master import Master
 
     if not _c_loop_here():
@@ -296,19 +296,17 @@ def test_a_failed_fmi3_call_is_the_same_fault_with_or_without_the_c_loop(
         m = load(path, ["simulation.stop_time=2"])
         blocks = {b: (fmus3 if others == 3 else fmus2_all)[b] for b in build.BLOCKS}
         master = Master(system.build(m), cosim.blocks_for(m, blocks))
-        try:
-            master.setup(0.0, 2.0)
+
+        def check(master):
             assert (master._programs is not None) == c_loop
             assert {image.fmi for image in master.images.values()} == {version, others}
             assert {i.fmi for n, i in master.instances.items() if n.startswith("ocean")} \
                 == {version}
-            with pytest.raises(Fault) as err:
-                master.run(0.1, 20, 5, lambda t, values: None)
+
+        try:
+            return fault_outcome(master, check)
         finally:
-            master.close()
             monkeypatch.undo()
-        return (str(err.value), err.value.where, master.steps_done,
-                sorted(n for n, live in master.instances.items() if live.failed))
 
     with_c = run(3, True)
     assert "ocean0: doStep returned fmi2Fatal at t=1 s" in with_c[0] and with_c[2] > 0

@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 import pytest
+from fault_outcome import fault_outcome
 
 from orchestrator import cosim, mission, system
 from orchestrator.faults import Fault
@@ -142,16 +143,14 @@ def test_a_fault_is_the_same_with_or_without_the_c_loop(tmp_path, fmus, foreign_
             monkeypatch.setattr(phase_calls, "ops_runner", lambda: None)
         m = mission_with_ocean(tmp_path, foreign_fmus[fault], overrides=["simulation.stop_time=2"])
         master = Master(system.build(m), cosim.blocks_for(m, fmus))
-        try:
-            master.setup(0.0, 2.0)
+
+        def check(master):
             assert (master._programs is not None) == programs
-            with pytest.raises(Fault) as err:
-                master.run(0.1, 20, 5, lambda t, values: None)
+
+        try:
+            return fault_outcome(master, check)
         finally:
-            master.close()
             monkeypatch.undo()
-        return (str(err.value), err.value.where, master.steps_done,
-                sorted(n for n, live in master.instances.items() if live.failed))
 
     with_c = run(True)
     assert FAULTS[fault] in with_c[0] and with_c[2] > 0
