@@ -5,6 +5,12 @@ from __future__ import annotations
 
 STATUS_NAMES = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal",
                 5: "fmi2Pending"}
+STATUS_NAMES3 = {0: "fmi3OK", 1: "fmi3Warning", 2: "fmi3Discard", 3: "fmi3Error", 4: "fmi3Fatal"}
+
+
+def status_name(status: int, fmi: int = 2) -> str:
+    """A status as the FMU's own standard names it (FMI 2.0 or 3.0: the same numbers)."""
+    return str((STATUS_NAMES3 if fmi == 3 else STATUS_NAMES).get(status, status))
 
 
 class MasterError(RuntimeError):

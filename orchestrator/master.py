@@ -33,7 +33,7 @@ import numpy as np
 
 from . import fmi, phase_calls, typed_calls
 from .compiled_schedule import compile_schedule
-from .faults import STATUS_NAMES, Fault, InterfaceError
+from .faults import Fault, InterfaceError, status_name
 from .fmu_images import Block, FMUImage, LiveInstance, close_all
 from .lockstep import lockstep
 from .system import System
@@ -339,7 +339,7 @@ class Master:
     def _fault(self, live: LiveInstance, what: str, status: int, t: float) -> Fault:
         if status >= 3 or status == 2:
             live.failed = True
-        return Fault(f"{live.name}: {what} returned {STATUS_NAMES.get(status, status)} at "
+        return Fault(f"{live.name}: {what} returned {status_name(status, live.fmi)} at "
                      f"t={t:g} s", live.name, t)
 
     def _run_phases(self, phases, t: float) -> None:

@@ -309,7 +309,8 @@ def test_a_failed_fmi3_call_is_the_same_fault_with_or_without_the_c_loop(
             monkeypatch.undo()
 
     with_c = run(3, True)
-    assert "ocean0: doStep returned fmi2Fatal at t=1 s" in with_c[0] and with_c[2] > 0
+    assert "ocean0: doStep returned fmi3Fatal at t=1 s" in with_c[0] and with_c[2] > 0
     assert with_c[3] == ["ocean0"]
     assert run(3, False) == with_c
-    assert run(2, True) == with_c
+    fmi2 = run(2, True)  # the FMI 2.0 probe: the same fault in its own standard's words
+    assert fmi2 == (with_c[0].replace("fmi3Fatal", "fmi2Fatal"), *with_c[1:])
