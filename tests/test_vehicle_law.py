@@ -216,6 +216,8 @@ def test_the_paper_law_is_its_parts_to_the_last_bit(kind, name, scalar):
         theta = k * x - omega * t + phi
         w, w_dot = called.virtual(s, s_dot, math.sin(theta), math.cos(theta), k * v - omega)
         want = called.track(called.depth(z), fz, w, w_dot)
+        # both sides in this process call the same functions (the law's depth and track, math's
+        # sin, cos, tanh) and the same IEEE +, -, *, / in the same order: equal bits on any CPU
         assert [float(q).hex() for q in got] == [float(q).hex() for q in want]
 
 
