@@ -44,25 +44,23 @@ def snapshot(slave):
         values.append(getattr(owner, key))
     return tuple(values)
 
+def key_of(self):
+    """The slave's number in the trace; its parameters and input names kept at its first call."""
+    key = ids.setdefault(id(self), len(ids))
+    if key not in params:
+        self._input_names = tuple(v.name for v in self.vars.values()
+                                  if v.causality == Fmi2Causality.input)
+        params[key] = {v.name: getattr(self, v.name) for v in self.vars.values()
+                       if v.causality == Fmi2Causality.parameter}, self._input_names
+    return key
+
 def wrap(cls):
     advance, refresh = cls.advance, cls.refresh
     def adv(self, t, dt):
-        key = ids.setdefault(id(self), len(ids))
-        if key not in params:
-            self._input_names = tuple(v.name for v in self.vars.values()
-                                      if v.causality == Fmi2Causality.input)
-            params[key] = {v.name: getattr(self, v.name) for v in self.vars.values()
-                           if v.causality == Fmi2Causality.parameter}, self._input_names
-        trace.append((key, "a", self._time, self._t_in, t, dt, snapshot(self)))
+        trace.append((key_of(self), "a", self._time, self._t_in, t, dt, snapshot(self)))
         return advance(self, t, dt)
     def ref(self):
-        key = ids.setdefault(id(self), len(ids))
-        if key not in params:
-            self._input_names = tuple(v.name for v in self.vars.values()
-                                      if v.causality == Fmi2Causality.input)
-            params[key] = {v.name: getattr(self, v.name) for v in self.vars.values()
-                           if v.causality == Fmi2Causality.parameter}, self._input_names
-        trace.append((key, "r", self._time, self._t_in, 0.0, 0.0, snapshot(self)))
+        trace.append((key_of(self), "r", self._time, self._t_in, 0.0, 0.0, snapshot(self)))
         return refresh(self)
     cls.advance, cls.refresh = adv, ref
 

@@ -80,15 +80,21 @@ def fake(tmp_path_factory):
     return lib
 
 
-def _calls(lib, statuses, t, h):
-    """set, doStep, get on three components answering ``statuses`` (the caller keeps the
-    components alive)."""
+def _arguments(statuses):
+    """Three fake components answering ``statuses``, a value to set and a slot to get into."""
     comps = [ctypes.c_int(s) for s in statuses]
     ptrs = [ctypes.c_void_p(ctypes.addressof(c)) for c in comps]
     values = (ctypes.c_double * 2)(7.5, 0.0)
     vr_set, vr_get = (ctypes.c_uint * 1)(11), (ctypes.c_uint * 1)(22)
     ptr = ctypes.cast(values, ctypes.POINTER(ctypes.c_double))
     out = ctypes.cast(ctypes.addressof(values) + 8, ctypes.POINTER(ctypes.c_double))
+    return comps, ptrs, values, vr_set, vr_get, ptr, out
+
+
+def _calls(lib, statuses, t, h):
+    """set, doStep, get on three components answering ``statuses`` (the caller keeps the
+    components alive)."""
+    comps, ptrs, values, vr_set, vr_get, ptr, out = _arguments(statuses)
     calls = ((lib.fmi2SetReal, (ptrs[0], vr_set, ctypes.c_size_t(1), ptr)),
              (lib.fmi2DoStep, (ptrs[1], t, h, ctypes.c_int(1))),
              (lib.fmi2GetReal, (ptrs[2], vr_get, ctypes.c_size_t(1), out)))
@@ -98,12 +104,7 @@ def _calls(lib, statuses, t, h):
 def _calls3(lib, statuses, t, h):
     """The FMI 3.0 twins of ``_calls`` (nValues 3, unlike the count 1, so that a swap shows),
     and the doStep's outputs (``fmi.step_outputs``: the objects the master passes)."""
-    comps = [ctypes.c_int(s) for s in statuses]
-    ptrs = [ctypes.c_void_p(ctypes.addressof(c)) for c in comps]
-    values = (ctypes.c_double * 2)(7.5, 0.0)
-    vr_set, vr_get = (ctypes.c_uint * 1)(11), (ctypes.c_uint * 1)(22)
-    ptr = ctypes.cast(values, ctypes.POINTER(ctypes.c_double))
-    out = ctypes.cast(ctypes.addressof(values) + 8, ctypes.POINTER(ctypes.c_double))
+    comps, ptrs, values, vr_set, vr_get, ptr, out = _arguments(statuses)
     one, three = ctypes.c_size_t(1), ctypes.c_size_t(3)
     outputs, refs = fmi.step_outputs()
     calls = ((lib.fmi3SetFloat64, (ptrs[0], vr_set, one, ptr, three)),
