@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 
 from .control import depth_from_d
+from .estimation.lemma42 import as_structure
 
 #: the shear's line in R sqrt(k alpha (pi/H) A / omega): the derivation gives the scaling, Fig. 2's
 #: runs the constant (met at 0.47, barely at 0.62, not at 0.94; docs/currents.md)
@@ -78,31 +79,12 @@ def speeds_at(current, z) -> tuple[float, float]:
     return lo - p, hi + p
 
 
-class _Cosine:
-    """Uniform N: the paper's structure, d = cos(pi z / H)."""
-
-    def __init__(self, H):
-        self.H, self.U_ref = H, math.pi / H
-
-    def horizontal(self, z):
-        return math.cos(math.pi * z / self.H)
-
-    def centre(self):
-        return -self.H / 2.0, math.pi / self.H  # (height, u' there)
-
-
-class _Mode:
-    """A stratified column's mode 1 (modes.Structure)."""
-
-    def __init__(self, structure):
-        self.s, self.U_ref = structure, structure.U_ref
-
-    def horizontal(self, z):
-        return float(self.s.horizontal(z))
-
-    def centre(self):
-        z = self.s.z_of(0.0)
-        return z, self.s.d(z)[1]
+def _centre(structure, H):
+    """(height, d'(z) there) where the law parks the fleet: d = 0, mid-depth for the cosine."""
+    if structure is None:
+        return -H / 2.0, math.pi / H
+    z = structure.z_of(0.0)
+    return z, structure.d(z)[1]
 
 
 def verdict(current, alpha, k, omega, A, estimate=True, z1=None, z2=None,
@@ -111,22 +93,23 @@ def verdict(current, alpha, k, omega, A, estimate=True, z1=None, z2=None,
     the estimator models the current (the default with a [current]) or not; ``structure``: a
     stratified column's mode (modes.Structure), None for uniform N."""
     H = current.H
-    shape = _Cosine(H) if structure is None else _Mode(structure)
+    shape = as_structure(H if structure is None else structure)  # r(z) of a held drifter
+    U_ref = math.pi / H if structure is None else structure.U_ref
     c = omega / k
     # the wave's share of the phase rate the law sees
-    swing = k * alpha * shape.U_ref * A / omega
+    swing = k * alpha * U_ref * A / omega
     zs = estimation_depths(H, z1, z2)
     u_est = max(largest_speed_at(current, z) for z in zs)
     lo, hi, _ = _bounds(current)
-    z_centre, slope = shape.centre()
+    z_centre, slope = _centre(structure, H)
     p_mid = abs(current.sheared_profile(z_centre)[0])  # where the law parks the fleet
     u_mid = [lo - p_mid, hi + p_mid]
     closest = min(abs(1.0 - u / c) for u in u_mid) if not (u_mid[0] <= c <= u_mid[1]) else 0.0
     S = largest_shear(current)
-    R = S / (alpha * shape.U_ref * slope)  # uniform N: S H^2 / (alpha pi^2)
+    R = S / (alpha * U_ref * slope)  # uniform N: S H^2 / (alpha pi^2)
     # current-aware: the phase must turn at every held depth, |1 - U/c| > r(z_i)
     turning = [(_closest_to(c, *speeds_at(current, z)),
-                abs(k * alpha * shape.U_ref * shape.horizontal(z) / omega)) for z in zs]
+                abs(float(shape.ratio(alpha, k, omega, z)))) for z in zs]
     turns = all(closest > r for closest, r in turning)
     est = {"applies": bool(estimate), "current_aware": bool(current_aware), "depths_m": zs,
            "max_speed_m_s": u_est, "doppler": u_est / c}
@@ -146,6 +129,6 @@ def verdict(current, alpha, k, omega, A, estimate=True, z1=None, z2=None,
                   else math.inf, "go": R * math.sqrt(swing) < SHEAR_LINE},
     }
     out["go"] = all(out[key]["go"] for key in ("estimation", "surfing", "shear"))
-    out["max_shear_allowed_1_s"] = alpha * shape.U_ref * slope * out["shear"]["line"] \
+    out["max_shear_allowed_1_s"] = alpha * U_ref * slope * out["shear"]["line"] \
         if swing > 0 else math.inf
     return out
